@@ -1,0 +1,22 @@
+//! The errors the `sim` crate reports: everything that comes from outside (robot files, configs) is checked here.
+
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error("cannot read {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("invalid robot TOML {path}: {message}")]
+    Toml { path: PathBuf, message: String },
+    #[error("invalid URDF {path}: {message}")]
+    Urdf { path: PathBuf, message: String },
+    #[error("robot description {name}: {message}")]
+    Robot { name: String, message: String },
+    #[error("invalid sim configuration: {0}")]
+    Config(String),
+}
+
+pub type Result<T> = std::result::Result<T, SimError>;

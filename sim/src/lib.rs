@@ -1,0 +1,18 @@
+//! The robot and its world: a 12-DoF quadruped loaded from URDF + TOML into rapier3d as a reduced-coordinate multibody,
+//! torque-limited PD joints at 400 Hz, flat ground or stairs, random falls, domain randomisation, disturbances, and a
+//! vectorised stepper for many environments in parallel. The observation builder and the action mapping that both
+//! training and the robot use live here. No neural networks.
+
+pub mod error;
+pub mod pd;
+pub mod robot;
+pub mod state;
+pub mod terrain;
+pub mod world;
+
+pub use error::{Result, SimError};
+pub use rapier3d::math::{Pose, Rotation, Vector};
+pub use robot::{Robot, NUM_JOINTS, NUM_LEGS};
+pub use state::RobotState;
+pub use terrain::{Terrain, TerrainConfig};
+pub use world::{BodyParams, Fault, PhysicsParams, World};

@@ -1,0 +1,495 @@
+//! One robot in one rapier world: a reduced-coordinate multibody with a floating base, stepped at the physics rate
+//! with explicit, torque-limited PD torques.
+
+use crate::robot::{Robot, NUM_JOINTS, NUM_LEGS};
+use crate::state::RobotState;
+use crate::terrain::Terrain;
+use rapier3d::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Solver settings. The defaults are the cheapest with which the fidelity tests pass (see the bench).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsParams {
+    /// Physics step (s): 1/400 as in the paper.
+    pub dt: f32,
+    pub solver_iterations: usize,
+    pub pgs_iterations: usize,
+    /// Contact prediction distance (m).
+    pub prediction_distance: f32,
+}
+
+impl Default for PhysicsParams {
+    fn default() -> Self {
+        Self {
+            dt: 1.0 / 400.0,
+            solver_iterations: 1,
+            pgs_iterations: 1,
+            prediction_distance: 0.005,
+        }
+    }
+}
+
+impl PhysicsParams {
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 0.02) {
+            return Err(format!("physics.dt must be in (0, 0.02] s, got {}", self.dt));
+        }
+        if !(1..=50).contains(&self.solver_iterations) || !(1..=50).contains(&self.pgs_iterations) {
+            return Err("physics solver iterations must be in 1..=50".into());
+        }
+        if !(self.prediction_distance.is_finite() && (0.0..=0.1).contains(&self.prediction_distance)) {
+            return Err(format!(
+                "physics.prediction_distance must be in [0, 0.1] m, got {}",
+                self.prediction_distance
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The per-episode physical properties (what domain randomisation draws).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BodyParams {
+    /// Friction coefficient of every contact.
+    pub friction: f32,
+    /// Mass added to the base (kg), inertia scaled with it.
+    pub base_mass_delta: f32,
+}
+
+impl Default for BodyParams {
+    fn default() -> Self {
+        Self {
+            friction: 0.8,
+            base_mass_delta: 0.0,
+        }
+    }
+}
+
+/// Why a step was refused: the world is no longer trustworthy and must be rebuilt.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fault {
+    NonFinite,
+    JointBlowUp,
+    Quarantine,
+}
+
+/// A force applied to the base for a while: a kick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct ActiveForce {
+    /// World-frame force (N).
+    force: Vector,
+    /// Point of application in the base frame (m).
+    point: Vector,
+    /// Physics steps left.
+    steps: u32,
+}
+
+const TAG_ROBOT: u128 = 1 << 64;
+/// Velocity above which a joint is taken to have blown up (rad/s): far above any motor's reach.
+const BLOW_UP_SPEED: f32 = 500.0;
+
+pub struct World {
+    robot: Arc<Robot>,
+    terrain: Terrain,
+    physics: PhysicsParams,
+    body: BodyParams,
+    pw: PhysicsWorld,
+    multibody: MultibodyJointHandle,
+    base: RigidBodyHandle,
+    /// Rigid body of each joint's child and parent link, and the joint axis in the child's frame.
+    joint_bodies: [(RigidBodyHandle, RigidBodyHandle, Vector); NUM_JOINTS],
+    /// Multibody link id (q) and generalised-velocity index (q̇) of each joint.
+    joint_link: [usize; NUM_JOINTS],
+    joint_dof: [usize; NUM_JOINTS],
+    bodies: Vec<RigidBodyHandle>,
+    q_des: [f32; NUM_JOINTS],
+    tau: [f32; NUM_JOINTS],
+    qd_prev: [f32; NUM_JOINTS],
+    qdd: [f32; NUM_JOINTS],
+    force: Option<ActiveForce>,
+    time: f64,
+}
+
+impl World {
+    /// Builds the world with the base at `base_pose` and the joints at `q`, at rest; the targets start at `q`.
+    pub fn new(
+        robot: Arc<Robot>,
+        terrain: Terrain,
+        physics: &PhysicsParams,
+        body: BodyParams,
+        base_pose: Pose,
+        q: &[f32; NUM_JOINTS],
+    ) -> Self {
+        let mut pw = PhysicsWorld::new();
+        pw.gravity = Vector::new(0.0, 0.0, -9.81);
+        let ip = &mut pw.integration_parameters;
+        ip.dt = physics.dt;
+        ip.num_solver_iterations = physics.solver_iterations;
+        ip.num_internal_pgs_iterations = physics.pgs_iterations;
+        ip.normalized_prediction_distance = physics.prediction_distance;
+        terrain.insert(&mut pw.colliders, body.friction);
+
+        let mut urdf = robot.template.clone();
+        let base = &mut urdf.links[robot.base_link].body;
+        if body.base_mass_delta != 0.0 {
+            let m = base.mass();
+            let scale = (m + body.base_mass_delta).max(0.1 * m) / m;
+            let mut props = base.mass_properties().local_mprops;
+            props.set_mass(props.mass() * scale, true);
+            base.set_additional_mass_properties(props, false);
+        }
+        for (li, link) in urdf.links.iter_mut().enumerate() {
+            for (ci, c) in link.colliders.iter_mut().enumerate() {
+                c.collider.set_friction(body.friction);
+                let leg = robot.feet.iter().position(|&f| f == (li, ci));
+                c.collider.user_data = TAG_ROBOT | ((li as u128) << 8) | leg.map_or(0, |l| l as u128 + 1);
+            }
+        }
+        urdf.append_transform(&base_pose);
+        let handles = urdf.insert_using_multibody_joints(
+            &mut pw.bodies,
+            &mut pw.colliders,
+            &mut pw.multibody_joints,
+            rapier3d_urdf::UrdfMultibodyOptions::empty(),
+        );
+        let base = handles.links[robot.base_link].body;
+        let bodies: Vec<_> = handles.links.iter().map(|l| l.body).collect();
+        let first_joint = handles
+            .joints
+            .iter()
+            .find_map(|j| j.joint)
+            .expect("a validated robot has 12 revolute joints");
+        let (mb, _) = pw
+            .multibody_joints
+            .get_mut(first_joint)
+            .expect("the handle was just inserted");
+        // Take the root pose from the base body; this also settles the free root's 6 DoFs in the dof vectors.
+        mb.forward_kinematics(&pw.bodies, true);
+        let mut joint_link = [0; NUM_JOINTS];
+        let mut joint_dof = [0; NUM_JOINTS];
+        let mut joint_bodies = [(base, base, Vector::X); NUM_JOINTS];
+        let mut disp = vec![0.0; mb.ndofs()];
+        for j in 0..NUM_JOINTS {
+            let child = handles.links[robot.joint_links[j]].body;
+            let link = mb
+                .links()
+                .find(|l| l.rigid_body_handle() == child)
+                .expect("every joint child is a multibody link");
+            let parent = mb
+                .link(link.parent_id().expect("a joint child has a parent"))
+                .expect("parent link exists")
+                .rigid_body_handle();
+            joint_link[j] = link.link_id();
+            joint_dof[j] = link.assembly_id();
+            joint_bodies[j] = (child, parent, link.joint().data.local_frame2.rotation * Vector::X);
+            disp[link.assembly_id()] = q[j];
+        }
+        let act = robot.actuators();
+        for &dof in &joint_dof {
+            mb.damping_mut()[dof] = act.damping;
+            mb.armature_mut()[dof] = act.armature;
+        }
+        // The free root gets no artificial damping: a falling body must fall.
+        for dof in 0..6 {
+            mb.damping_mut()[dof] = 0.0;
+        }
+        mb.apply_displacements(&disp);
+        mb.forward_kinematics(&pw.bodies, false);
+        mb.update_rigid_bodies(&mut pw.bodies, true);
+        let multibody = first_joint;
+        Self {
+            robot,
+            terrain,
+            physics: physics.clone(),
+            body,
+            pw,
+            multibody,
+            base,
+            joint_bodies,
+            joint_link,
+            joint_dof,
+            bodies,
+            q_des: *q,
+            tau: [0.0; NUM_JOINTS],
+            qd_prev: [0.0; NUM_JOINTS],
+            qdd: [0.0; NUM_JOINTS],
+            force: None,
+            time: 0.0,
+        }
+    }
+
+    pub fn robot(&self) -> &Arc<Robot> {
+        &self.robot
+    }
+
+    pub fn terrain(&self) -> &Terrain {
+        &self.terrain
+    }
+
+    pub fn body_params(&self) -> BodyParams {
+        self.body
+    }
+
+    pub fn dt(&self) -> f32 {
+        self.physics.dt
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Sets the joint position targets the PD servo tracks from the next step on.
+    pub fn set_targets(&mut self, q_des: &[f32; NUM_JOINTS]) {
+        self.q_des = *q_des;
+    }
+
+    pub fn targets(&self) -> &[f32; NUM_JOINTS] {
+        &self.q_des
+    }
+
+    fn multibody(&self) -> &Multibody {
+        &self.pw.multibody_joints.get(self.multibody).expect("own multibody").0
+    }
+
+    /// Joint positions and velocities.
+    pub fn joints(&self) -> ([f32; NUM_JOINTS], [f32; NUM_JOINTS]) {
+        let mb = self.multibody();
+        let v = mb.generalized_velocity();
+        let mut q = [0.0; NUM_JOINTS];
+        let mut qd = [0.0; NUM_JOINTS];
+        for j in 0..NUM_JOINTS {
+            // A revolute joint's free axis is its local AngX, coordinate 3.
+            q[j] = mb.link(self.joint_link[j]).map_or(0.0, |l| l.joint().coords()[3]);
+            qd[j] = v[self.joint_dof[j]];
+        }
+        (q, qd)
+    }
+
+    /// Torques applied in the last step (N·m), joint order.
+    pub fn torques(&self) -> &[f32; NUM_JOINTS] {
+        &self.tau
+    }
+
+    /// Advances one physics step.
+    pub fn step(&mut self) -> Result<(), Fault> {
+        let (q, qd) = self.joints();
+        let act = self.robot.actuators();
+        for j in 0..NUM_JOINTS {
+            self.tau[j] = act.torque(self.q_des[j], q[j], qd[j]);
+        }
+        for &h in &self.bodies {
+            if let Some(rb) = self.pw.bodies.get_mut(h) {
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+            }
+        }
+        // Equal and opposite torques on child and parent are exactly a generalised force on the joint.
+        for j in 0..NUM_JOINTS {
+            let (child, parent, local_axis) = self.joint_bodies[j];
+            let axis = self.pw.bodies[child].rotation() * local_axis;
+            let t = axis * self.tau[j];
+            self.pw.bodies[child].add_torque(t, false);
+            self.pw.bodies[parent].add_torque(-t, false);
+        }
+        if let Some(f) = &mut self.force {
+            let rb = &mut self.pw.bodies[self.base];
+            let point = rb.position() * f.point;
+            rb.add_force_at_point(f.force, point, false);
+            f.steps -= 1;
+            if f.steps == 0 {
+                self.force = None;
+            }
+        }
+        self.pw.step();
+        self.time += self.physics.dt as f64;
+        if !self.pw.quarantine().is_empty() {
+            return Err(Fault::Quarantine);
+        }
+        let (q, qd) = self.joints();
+        let inv_dt = 1.0 / self.physics.dt;
+        for j in 0..NUM_JOINTS {
+            if !(q[j].is_finite() && qd[j].is_finite()) {
+                return Err(Fault::NonFinite);
+            }
+            if qd[j].abs() > BLOW_UP_SPEED {
+                return Err(Fault::JointBlowUp);
+            }
+            self.qdd[j] = (qd[j] - self.qd_prev[j]) * inv_dt;
+            self.qd_prev[j] = qd[j];
+        }
+        let rb = &self.pw.bodies[self.base];
+        let finite = rb.translation().is_finite() && rb.linvel().is_finite() && rb.angvel().is_finite();
+        if !finite {
+            return Err(Fault::NonFinite);
+        }
+        Ok(())
+    }
+
+    /// The full state, contacts included (costs a pass over the contact pairs: call at the control rate).
+    pub fn state(&self) -> RobotState {
+        let rb = &self.pw.bodies[self.base];
+        let p = rb.translation();
+        let r = *rb.rotation();
+        let inv = r.inverse();
+        let lin = inv * rb.linvel();
+        let ang = inv * rb.angvel();
+        let g = inv * Vector::new(0.0, 0.0, -1.0);
+        let (q, qd) = self.joints();
+        let mut foot_contact = [false; NUM_LEGS];
+        let (mut terrain_contacts, mut self_contacts) = (0, 0);
+        for pair in self.pw.narrow_phase.contact_pairs() {
+            if !pair.has_any_active_contact() {
+                continue;
+            }
+            let (Some(c1), Some(c2)) = (
+                self.pw.colliders.get(pair.collider1),
+                self.pw.colliders.get(pair.collider2),
+            ) else {
+                continue;
+            };
+            let (a, b) = (c1.user_data, c2.user_data);
+            match (a & TAG_ROBOT != 0, b & TAG_ROBOT != 0) {
+                (true, true) => self_contacts += 1,
+                (true, false) | (false, true) => {
+                    terrain_contacts += 1;
+                    let robot_tag = if a & TAG_ROBOT != 0 { a } else { b };
+                    let leg = (robot_tag & 0xff) as usize;
+                    if leg > 0 {
+                        foot_contact[leg - 1] = true;
+                    }
+                }
+                (false, false) => {}
+            }
+        }
+        RobotState {
+            time: self.time,
+            base_pos: [p.x, p.y, p.z],
+            base_quat: [r.w, r.x, r.y, r.z],
+            lin_vel: lin.into(),
+            ang_vel: ang.into(),
+            projected_gravity: g.into(),
+            q,
+            qd,
+            qdd: self.qdd,
+            tau: self.tau,
+            height: p.z - self.terrain.height_at(p.x, p.y),
+            foot_contact,
+            terrain_contacts,
+            self_contacts,
+        }
+    }
+
+    /// Base pose in the world.
+    pub fn base_pose(&self) -> Pose {
+        *self.pw.bodies[self.base].position()
+    }
+
+    /// Pushes the whole robot: adds `dv` (m/s, world frame) to the base's linear velocity.
+    pub fn push(&mut self, dv: [f32; 3]) {
+        let h = self.multibody;
+        if let Some((mb, _)) = self.pw.multibody_joints.get_mut(h) {
+            let mut v = mb.generalized_velocity_mut();
+            for (i, d) in dv.iter().enumerate() {
+                v[i] += d;
+            }
+            mb.update_rigid_bodies(&mut self.pw.bodies, false);
+        }
+    }
+
+    /// Applies `force` (N, world frame) at `point` (m, base frame) for `duration` (s, at least one step).
+    pub fn kick(&mut self, force: [f32; 3], point: [f32; 3], duration: f32) {
+        let steps = (duration / self.physics.dt).round().max(1.0) as u32;
+        self.force = Some(ActiveForce {
+            force: force.into(),
+            point: point.into(),
+            steps,
+        });
+    }
+
+    /// Puts the robot at rest at a new base pose with joint positions `q`, keeping the terrain, body parameters
+    /// and clock: what `flip` and `drop` do.
+    pub fn place(&mut self, base_pose: Pose, q: &[f32; NUM_JOINTS]) {
+        let time = self.time;
+        *self = World::new(
+            self.robot.clone(),
+            self.terrain.clone(),
+            &self.physics,
+            self.body,
+            base_pose,
+            q,
+        );
+        self.time = time;
+    }
+
+    /// Every collider of the robot with its world pose, for drawing.
+    pub fn robot_colliders(&self) -> impl Iterator<Item = (&Collider, bool)> {
+        self.pw
+            .colliders
+            .iter()
+            .filter(|(_, c)| c.user_data & TAG_ROBOT != 0)
+            .map(|(_, c)| (c, c.user_data & 0xff != 0))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Linear momentum, angular momentum about the centre of mass, and the sums of their magnitudes over the links
+    /// (the scale against which the totals must vanish).
+    fn momentum(w: &World) -> (Vector, Vector, f32, f32) {
+        let rbs: Vec<_> = w.bodies.iter().map(|&h| &w.pw.bodies[h]).collect();
+        let mass: f32 = rbs.iter().map(|rb| rb.mass()).sum();
+        let com = rbs.iter().map(|rb| rb.center_of_mass() * rb.mass()).sum::<Vector>() / mass;
+        let (mut p, mut l, mut p_scale, mut l_scale) = (Vector::ZERO, Vector::ZERO, 0.0, 0.0);
+        for rb in rbs {
+            let mp = &rb.mass_properties().local_mprops;
+            let frame = *rb.rotation() * mp.principal_inertia_local_frame;
+            let spin = frame * (mp.principal_inertia() * (frame.inverse() * rb.angvel()));
+            let pi = rb.linvel() * rb.mass();
+            let li = (rb.center_of_mass() - com).cross(pi) + spin;
+            p += pi;
+            l += li;
+            p_scale += pi.length();
+            l_scale += li.length();
+        }
+        (p, l, p_scale, l_scale)
+    }
+
+    #[test]
+    fn joint_torques_are_internal_forces() {
+        let mut r = Robot::aidin8().unwrap();
+        // Rotor inertia (armature) carries momentum that no link body shows; leave it out of this balance.
+        r.config.actuators.armature = 0.0;
+        let robot = Arc::new(r);
+        let q = *robot.standing();
+        let mut w = World::new(
+            robot,
+            Terrain::Flat,
+            &PhysicsParams::default(),
+            BodyParams::default(),
+            Pose::from_translation(Vector::new(0.0, 0.0, 50.0)),
+            &q,
+        );
+        w.pw.gravity = Vector::ZERO;
+        let mut t = q;
+        for (j, v) in t.iter_mut().enumerate() {
+            *v += if j % 2 == 0 { 0.3 } else { -0.25 };
+        }
+        w.set_targets(&t);
+        let (mut worst_p, mut worst_l) = (0.0f32, 0.0f32);
+        for _ in 0..100 {
+            w.step().unwrap();
+            let (p, l, ps, ls) = momentum(&w);
+            worst_p = worst_p.max(p.length() / ps.max(1e-3));
+            worst_l = worst_l.max(l.length() / ls.max(1e-3));
+        }
+        let moved = w.joints().0.iter().zip(&q).all(|(a, b)| (a - b).abs() > 0.1);
+        assert!(moved, "every joint moved toward its target");
+        // Rapier's semi-implicit Coriolis terms are not exactly momentum-conserving; a misplaced reaction torque
+        // would make the totals as large as the parts.
+        assert!(worst_p < 0.05 && worst_l < 0.05, "relative momentum {worst_p}, angular {worst_l}");
+    }
+}
