@@ -3,16 +3,31 @@
 //! vectorised stepper for many environments in parallel. The observation builder and the action mapping that both
 //! training and the robot use live here. No neural networks.
 
+pub mod action;
+pub mod disturbance;
+pub mod env;
 pub mod error;
+pub mod init_state;
+pub mod observation;
 pub mod pd;
+pub mod randomization;
+pub mod render;
 pub mod robot;
 pub mod state;
 pub mod terrain;
+pub mod vec_env;
 pub mod world;
 
+pub use action::{joint_targets, ACTION_DIM};
+pub use disturbance::Disturbance;
+pub use env::{Env, EnvConfig, StepOutcome};
 pub use error::{Result, SimError};
+pub use init_state::{InitConfig, InitKind};
+pub use observation::{build_observation, ObsNoise, OBS_DIM};
+pub use randomization::Randomization;
 pub use rapier3d::math::{Pose, Rotation, Vector};
 pub use robot::{Robot, NUM_JOINTS, NUM_LEGS};
 pub use state::RobotState;
 pub use terrain::{Terrain, TerrainConfig};
+pub use vec_env::{StepBuffers, VecEnv};
 pub use world::{BodyParams, Fault, PhysicsParams, World};

@@ -52,6 +52,8 @@ pub struct Robot {
     pub lower: [f32; NUM_JOINTS],
     pub upper: [f32; NUM_JOINTS],
     pub total_mass: f32,
+    /// Base height above flat ground at the standing posture, from forward kinematics (m).
+    standing_height: f32,
     pub(crate) template: UrdfRobot,
     /// Index into `template.links` of the base and of each joint's child link, in joint order.
     pub(crate) base_link: usize,
@@ -193,16 +195,42 @@ impl Robot {
             }
         }
         let total_mass = urdf_robot.links.iter().map(|l| l.inertial.mass.value as f32).sum();
-        Ok(Self {
+        let mut robot = Self {
             config,
             lower,
             upper,
             total_mass,
+            standing_height: 0.0,
             template,
             base_link,
             joint_links,
             feet,
-        })
+        };
+        robot.standing_height = robot.kinematic_height(&robot.config.postures.standing.clone());
+        Ok(robot)
+    }
+
+    /// Base height above flat ground when the lowest foot touches it, upright, joints at `q`.
+    pub fn kinematic_height(&self, q: &[f32; NUM_JOINTS]) -> f32 {
+        let z0 = 10.0;
+        let w = crate::world::World::new(
+            std::sync::Arc::new(self.clone()),
+            crate::terrain::Terrain::Flat,
+            &crate::world::PhysicsParams::default(),
+            crate::world::BodyParams::default(),
+            crate::Pose::from_translation(crate::Vector::new(0.0, 0.0, z0)),
+            q,
+        );
+        let lowest = w
+            .robot_colliders()
+            .filter(|(_, foot)| *foot)
+            .map(|(c, _)| c.translation().z - c.shape().as_ball().map_or(0.0, |b| b.radius))
+            .fold(f32::INFINITY, f32::min);
+        z0 - lowest
+    }
+
+    pub fn standing_height(&self) -> f32 {
+        self.standing_height
     }
 
     pub fn name(&self) -> &str {
@@ -239,6 +267,8 @@ mod tests {
         assert_eq!(r.actuators().kp, 200.0);
         assert_eq!(r.actuators().torque_limit, 89.8);
         assert_eq!(r.success_height(), 0.55);
+        assert!((0.60..=0.65).contains(&r.standing_height()), "{}", r.standing_height());
+        assert!(r.kinematic_height(r.sitting()) < 0.4);
     }
 
     #[test]

@@ -134,11 +134,20 @@ impl World {
         let mut urdf = robot.template.clone();
         let base = &mut urdf.links[robot.base_link].body;
         if body.base_mass_delta != 0.0 {
-            let m = base.mass();
-            let scale = (m + body.base_mass_delta).max(0.1 * m) / m;
-            let mut props = base.mass_properties().local_mprops;
-            props.set_mass(props.mass() * scale, true);
-            base.set_additional_mass_properties(props, false);
+            // Before insertion the URDF's inertial is held as additional mass properties: scale it whole.
+            if let Some(RigidBodyAdditionalMassProps::MassProps(props)) =
+                base.mass_properties().additional_local_mprops.as_deref().cloned()
+            {
+                let m = props.mass();
+                let scale = (m + body.base_mass_delta).max(0.1 * m) / m;
+                let scaled = MassProperties::with_principal_inertia_frame(
+                    props.local_com,
+                    m * scale,
+                    props.principal_inertia() * scale,
+                    props.principal_inertia_local_frame,
+                );
+                base.set_additional_mass_properties(scaled, false);
+            }
         }
         for (li, link) in urdf.links.iter_mut().enumerate() {
             for (ci, c) in link.colliders.iter_mut().enumerate() {
@@ -198,6 +207,8 @@ impl World {
         mb.apply_displacements(&disp);
         mb.forward_kinematics(&pw.bodies, false);
         mb.update_rigid_bodies(&mut pw.bodies, true);
+        // Move the colliders to the posed links and find the initial contacts.
+        pw.detect_collisions(&(), &());
         let multibody = first_joint;
         Self {
             robot,
@@ -381,6 +392,11 @@ impl World {
         }
     }
 
+    /// Total mass of the robot as simulated (kg), randomisation included.
+    pub fn total_mass(&self) -> f32 {
+        self.bodies.iter().map(|&h| self.pw.bodies[h].mass()).sum()
+    }
+
     /// Base pose in the world.
     pub fn base_pose(&self) -> Pose {
         *self.pw.bodies[self.base].position()
@@ -421,6 +437,16 @@ impl World {
             q,
         );
         self.time = time;
+    }
+
+    /// True if two links of the robot overlap (e.g. random joint angles folded one leg into another).
+    pub fn self_penetrating(&self) -> bool {
+        self.pw.narrow_phase.contact_pairs().any(|p| {
+            let tag = |h| self.pw.colliders.get(h).map_or(0, |c| c.user_data);
+            tag(p.collider1) & TAG_ROBOT != 0
+                && tag(p.collider2) & TAG_ROBOT != 0
+                && p.has_any_active_contact()
+        })
     }
 
     /// Every collider of the robot with its world pose, for drawing.

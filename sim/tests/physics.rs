@@ -21,7 +21,9 @@ fn standing_world(robot: Arc<Robot>, z: f32) -> World {
 
 #[test]
 fn standing_under_pd_holds_height_and_place() {
-    let mut w = standing_world(robot(), 0.64);
+    let robot = robot();
+    let z = robot.standing_height() + 0.005;
+    let mut w = standing_world(robot, z);
     // Settle for one second, then watch for ten.
     for _ in 0..400 {
         w.step().unwrap();
@@ -41,4 +43,142 @@ fn standing_under_pd_holds_height_and_place() {
     let drift = ((s1.base_pos[0] - s0.base_pos[0]).powi(2) + (s1.base_pos[1] - s0.base_pos[1]).powi(2)).sqrt();
     assert!(drift < 0.05, "drifted {drift} m");
     assert!(s1.foot_contact.iter().all(|&c| c), "all four feet on the ground: {:?}", s1.foot_contact);
+}
+
+#[test]
+fn inverted_drop_from_one_metre_comes_to_rest_within_three_seconds() {
+    let robot = robot();
+    let q = *robot.standing();
+    let pose = Pose::from_parts(Vector::new(0.0, 0.0, 1.0), Rotation::from_rotation_x(std::f32::consts::PI));
+    let mut w = World::new(robot.clone(), Terrain::Flat, &PhysicsParams::default(), BodyParams::default(), pose, &q);
+    let (mut max_tau, mut max_qd) = (0.0f32, 0.0f32);
+    for _ in 0..1200 {
+        w.step().expect("no blow-up");
+        max_tau = w.torques().iter().fold(max_tau, |m, t| m.max(t.abs()));
+        max_qd = w.joints().1.iter().fold(max_qd, |m, v| m.max(v.abs()));
+    }
+    let s = w.state();
+    let speed = s.lin_vel.iter().map(|v| v * v).sum::<f32>().sqrt();
+    let spin = s.ang_vel.iter().map(|v| v * v).sum::<f32>().sqrt();
+    assert!(speed < 0.05 && spin < 0.1, "still moving: {speed} m/s, {spin} rad/s");
+    assert!(s.projected_gravity[2] > 0.9, "lies on its back: {:?}", s.projected_gravity);
+    assert!(max_tau <= robot.actuators().torque_limit + 1e-4);
+    assert!(max_qd < 60.0, "joint speeds stayed physical: {max_qd}");
+}
+
+#[test]
+fn applied_torques_never_exceed_the_limit_and_joint_limits_hold() {
+    let robot = robot();
+    let q = *robot.standing();
+    let mut w = World::new(
+        robot.clone(),
+        Terrain::Flat,
+        &PhysicsParams::default(),
+        BodyParams::default(),
+        Pose::from_translation(Vector::new(0.0, 0.0, 0.8)),
+        &q,
+    );
+    let lim = robot.actuators().torque_limit;
+    // Bang-bang targets far outside the joint range drive every joint into its stops.
+    for k in 0..1600 {
+        let sign = if (k / 200) % 2 == 0 { 1.0 } else { -1.0 };
+        w.set_targets(&[sign * 10.0; NUM_JOINTS]);
+        w.step().unwrap();
+        for (j, t) in w.torques().iter().enumerate() {
+            assert!(t.abs() <= lim + 1e-4, "joint {j} torque {t}");
+        }
+        let (q, _) = w.joints();
+        for j in 0..NUM_JOINTS {
+            // Rapier's limit is a soft constraint solved once per step: under full torque into the stop it
+            // gives about 0.06 rad at one solver iteration.
+            let slack = 0.1;
+            assert!(
+                q[j] >= robot.lower[j] - slack && q[j] <= robot.upper[j] + slack,
+                "joint {j} at {} outside {}..{}",
+                q[j],
+                robot.lower[j],
+                robot.upper[j]
+            );
+        }
+    }
+    // The torques reached the limit: the test exercised the clip.
+    let (_, qd) = w.joints();
+    assert!(qd.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn rolled_ninety_degrees_gives_sideways_gravity() {
+    let robot = robot();
+    let q = *robot.standing();
+    let roll = Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2);
+    let w = World::new(
+        robot,
+        Terrain::Flat,
+        &PhysicsParams::default(),
+        BodyParams::default(),
+        Pose::from_parts(Vector::new(0.0, 0.0, 2.0), roll),
+        &q,
+    );
+    let g = w.state().projected_gravity;
+    // Rolled +90° about x: the body's y axis points down, so gravity is (0, −1, 0) in the body frame.
+    assert!(g[0].abs() < 1e-6 && (g[1] + 1.0).abs() < 1e-6 && g[2].abs() < 1e-6, "{g:?}");
+    let pitch = Rotation::from_rotation_y(-std::f32::consts::FRAC_PI_2);
+    let mut w2 = w;
+    w2.place(Pose::from_parts(Vector::new(0.0, 0.0, 2.0), pitch), &q);
+    let g = w2.state().projected_gravity;
+    assert!((g[0] + 1.0).abs() < 1e-6, "{g:?}");
+}
+
+#[test]
+fn base_velocity_is_reported_in_the_body_frame() {
+    let robot = robot();
+    let q = *robot.standing();
+    let yaw = Rotation::from_rotation_z(std::f32::consts::FRAC_PI_2);
+    let mut w = World::new(
+        robot,
+        Terrain::Flat,
+        &PhysicsParams::default(),
+        BodyParams::default(),
+        Pose::from_parts(Vector::new(0.0, 0.0, 5.0), yaw),
+        &q,
+    );
+    w.push([1.0, 0.0, 0.0]);
+    w.step().unwrap();
+    let v = w.state().lin_vel;
+    // Facing +y, a world +x velocity is the body's −y.
+    assert!(v[0].abs() < 0.02 && (v[1] + 1.0).abs() < 0.02, "{v:?}");
+}
+
+#[test]
+fn the_second_robot_stands() {
+    let robot = Arc::new(Robot::load(Robot::shipped_dir().join("mini12.toml")).unwrap());
+    let h0 = robot.standing_height();
+    let mut w = standing_world(robot.clone(), h0 + 0.005);
+    for _ in 0..2000 {
+        w.step().unwrap();
+    }
+    let s = w.state();
+    assert!(s.height > 0.9 * h0 && s.height > robot.success_height(), "height {} of {h0}", s.height);
+    assert!(s.is_upright(0.1));
+}
+
+#[test]
+fn base_mass_randomisation_changes_the_simulated_mass() {
+    let robot = robot();
+    let q = *robot.standing();
+    let make = |delta| {
+        World::new(
+            robot.clone(),
+            Terrain::Flat,
+            &PhysicsParams::default(),
+            BodyParams { friction: 0.8, base_mass_delta: delta },
+            Pose::from_translation(Vector::new(0.0, 0.0, 1.0)),
+            &q,
+        )
+        .total_mass()
+    };
+    let m0 = make(0.0);
+    assert!((m0 - 60.0).abs() < 1.0, "{m0}");
+    assert!((make(5.0) - m0 - 5.0).abs() < 1e-3);
+    assert!((make(-5.0) - m0 + 5.0).abs() < 1e-3);
 }

@@ -1,0 +1,131 @@
+//! N independent environments stepped in parallel with rayon, writing flat f32 buffers.
+//!
+//! Each environment owns its random stream, so results are bitwise identical for a seed whatever the thread count.
+//! A faulted environment (non-finite state, joint blow-up, rapier quarantine) is reset and counted, never passed on.
+
+use crate::action::ACTION_DIM;
+use crate::env::{Env, EnvConfig};
+use crate::error::{Result, SimError};
+use crate::observation::OBS_DIM;
+use crate::robot::Robot;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+
+/// Output buffers of one batched step, row-major over environments.
+pub struct StepBuffers<'a> {
+    /// num_envs × OBS_DIM: observations after the step (after a reset where an episode ended).
+    pub obs: &'a mut [f32],
+    pub rewards: &'a mut [f32],
+    /// True where the episode ended by time (or by a fault) and the environment was reset.
+    pub dones: &'a mut [bool],
+    /// num_envs × OBS_DIM: for rows with `dones`, the last observation before the reset.
+    pub terminal_obs: &'a mut [f32],
+}
+
+pub struct VecEnv {
+    envs: Vec<Env>,
+    pool: rayon::ThreadPool,
+    faults: AtomicU64,
+}
+
+impl VecEnv {
+    /// `n` environments seeded `seed, seed+1, …` (hashed inside), stepped on `threads` threads (0 = all cores).
+    pub fn new(robot: Arc<Robot>, config: EnvConfig, n: usize, seed: u64, threads: usize) -> Result<Self> {
+        config.validate().map_err(SimError::Config)?;
+        if n == 0 {
+            return Err(SimError::Config("the number of environments must be at least 1".into()));
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| SimError::Config(format!("cannot start {threads} threads: {e}")))?;
+        let config = Arc::new(config);
+        let envs = pool.install(|| {
+            (0..n)
+                .into_par_iter()
+                .map(|i| Env::new(robot.clone(), config.clone(), seed.wrapping_add(i as u64)))
+                .collect()
+        });
+        Ok(Self {
+            envs,
+            pool,
+            faults: AtomicU64::new(0),
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    pub fn envs(&self) -> &[Env] {
+        &self.envs
+    }
+
+    pub fn envs_mut(&mut self) -> &mut [Env] {
+        &mut self.envs
+    }
+
+    /// Environments reset because their physics failed, since construction.
+    pub fn faults(&self) -> u64 {
+        self.faults.load(Ordering::Relaxed)
+    }
+
+    /// Current observations (num_envs × OBS_DIM), with fresh noise.
+    pub fn observe(&mut self, obs: &mut [f32]) {
+        assert_eq!(obs.len(), self.envs.len() * OBS_DIM, "observation buffer size");
+        self.pool.install(|| {
+            self.envs
+                .par_iter_mut()
+                .zip(obs.par_chunks_exact_mut(OBS_DIM))
+                .for_each(|(env, o)| env.observe(o.try_into().expect("chunk of OBS_DIM")));
+        });
+    }
+
+    /// Steps every environment with its action; `reward` scores each environment's new state (before any reset)
+    /// from the action it took, in parallel.
+    pub fn step<R>(&mut self, actions: &[f32], out: StepBuffers<'_>, reward: R)
+    where
+        R: Fn(&Env, &[f32; ACTION_DIM]) -> f32 + Sync,
+    {
+        let n = self.envs.len();
+        assert_eq!(actions.len(), n * ACTION_DIM, "action buffer size");
+        assert!(out.obs.len() == n * OBS_DIM && out.terminal_obs.len() == n * OBS_DIM);
+        assert!(out.rewards.len() == n && out.dones.len() == n);
+        let faults = &self.faults;
+        self.pool.install(|| {
+            self.envs
+                .par_iter_mut()
+                .zip(actions.par_chunks_exact(ACTION_DIM))
+                .zip(out.obs.par_chunks_exact_mut(OBS_DIM))
+                .zip(out.terminal_obs.par_chunks_exact_mut(OBS_DIM))
+                .zip(out.rewards.par_iter_mut())
+                .zip(out.dones.par_iter_mut())
+                .for_each(|(((((env, a), o), t), r), d)| {
+                    let a: &[f32; ACTION_DIM] = a.try_into().expect("chunk of ACTION_DIM");
+                    let o: &mut [f32; OBS_DIM] = o.try_into().expect("chunk of OBS_DIM");
+                    let outcome = env.step(a);
+                    if outcome.fault.is_some() {
+                        faults.fetch_add(1, Ordering::Relaxed);
+                        // The last good observation stands in for the broken one.
+                        env.observe(t.try_into().expect("chunk of OBS_DIM"));
+                        env.reset();
+                        *r = 0.0;
+                        *d = true;
+                    } else {
+                        *r = reward(env, a);
+                        *d = outcome.time_out;
+                        if outcome.time_out {
+                            env.observe(t.try_into().expect("chunk of OBS_DIM"));
+                            env.reset();
+                        }
+                    }
+                    env.observe(o);
+                });
+        });
+    }
+}
