@@ -1,0 +1,242 @@
+//! Benchmark of batch-1 policy inference on one core: µs per `Controller::act` (median over many runs after
+//! warm-up) for the paper's 45-512-256-128-12 actor and for the hierarchical baseline (selector + one of 2 skills),
+//! for each kernel this CPU has, against two floors measured in the same run: the arithmetic floor
+//! (MACs / peak FMA rate of a register-only loop) and the weight-streaming floor (weight bytes / rate of a
+//! sequential read of a buffer the size of the weights, from cache).
+//!
+//! `cargo run --release -p agent --bin bench_policy`
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use agent::policy::synth::{random_hierarchical, random_mlp, SplitMix64};
+use agent::policy::{Controller, Kernel};
+
+const WARMUP: usize = 3_000;
+const RUNS: usize = 30_000;
+const OBS: usize = 45;
+const ACT: usize = 12;
+const HIDDEN: [usize; 3] = [512, 256, 128];
+
+struct Stats {
+    median_us: f64,
+    p10_us: f64,
+    p99_us: f64,
+}
+
+fn stats(mut samples_ns: Vec<f64>) -> Stats {
+    samples_ns.sort_by(f64::total_cmp);
+    let at = |q: f64| samples_ns[((samples_ns.len() - 1) as f64 * q) as usize] / 1e3;
+    Stats {
+        median_us: at(0.5),
+        p10_us: at(0.1),
+        p99_us: at(0.99),
+    }
+}
+
+/// Times each `act` separately; `evict` (if any) is read between runs, outside the timed region.
+fn time_act(controller: &Controller, evict: Option<&[f32]>) -> Stats {
+    let mut rng = SplitMix64::new(1);
+    let inputs: Vec<[f32; OBS]> = (0..64)
+        .map(|_| std::array::from_fn(|_| 2.0 * rng.next_signed()))
+        .collect();
+    let mut scratch = controller.scratch();
+    let mut action = [0.0_f32; ACT];
+    let runs = if evict.is_some() { RUNS / 10 } else { RUNS };
+    let mut samples = Vec::with_capacity(runs);
+    for i in 0..WARMUP + runs {
+        if let Some(buffer) = evict {
+            black_box(buffer.iter().step_by(16).sum::<f32>());
+        }
+        let obs = &inputs[i % inputs.len()];
+        let start = Instant::now();
+        black_box(controller.act(black_box(obs), &mut scratch, &mut action));
+        let elapsed = start.elapsed();
+        if i >= WARMUP {
+            samples.push(elapsed.as_nanos() as f64);
+        }
+    }
+    black_box(action);
+    stats(samples)
+}
+
+fn timer_overhead_ns() -> f64 {
+    let mut samples: Vec<f64> = (0..RUNS)
+        .map(|_| {
+            let start = Instant::now();
+            black_box(());
+            start.elapsed().as_nanos() as f64
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
+/// Best of many short runs: long runs on a shared machine get preempted, short ones mostly do not.
+fn best_seconds(repeats: usize, mut f: impl FnMut()) -> f64 {
+    (0..repeats)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Peak f32 multiply-accumulates per second: 12 independent AVX2 FMA chains on registers (2 FMA pipes × latency 4
+/// need 8).
+#[cfg(target_arch = "x86_64")]
+fn peak_macs_per_s() -> Option<f64> {
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn fma_loop(iterations: u64) -> f32 {
+        use std::arch::x86_64::*;
+        let m = _mm256_set1_ps(black_box(0.999_9));
+        let a = _mm256_set1_ps(black_box(1e-4));
+        let mut acc = [_mm256_set1_ps(1.0); 12];
+        for _ in 0..iterations {
+            for v in &mut acc {
+                *v = _mm256_fmadd_ps(*v, m, a);
+            }
+        }
+        let mut sum = _mm256_setzero_ps();
+        for v in acc {
+            sum = _mm256_add_ps(sum, v);
+        }
+        _mm256_cvtss_f32(sum)
+    }
+    if !Kernel::Avx2Fma.is_available() {
+        return None;
+    }
+    let iterations = 100_000;
+    // SAFETY: AVX2 and FMA checked above.
+    let seconds = best_seconds(200, || {
+        black_box(unsafe { fma_loop(black_box(iterations)) });
+    });
+    Some((iterations * 12 * 8) as f64 / seconds)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn peak_macs_per_s() -> Option<f64> {
+    None
+}
+
+/// Sequential read rate (bytes/s) of an already cached buffer of `bytes`: 8 independent AVX2 load-add chains,
+/// so the loop is bound by cache bandwidth, not by add latency.
+#[cfg(target_arch = "x86_64")]
+fn read_bytes_per_s(bytes: usize) -> Option<f64> {
+    #[target_feature(enable = "avx2")]
+    unsafe fn read(buffer: &[f32]) -> f32 {
+        use std::arch::x86_64::*;
+        let mut acc = [_mm256_setzero_ps(); 8];
+        for chunk in buffer.chunks_exact(64) {
+            for (k, v) in acc.iter_mut().enumerate() {
+                // SAFETY: 8·k + 8 <= 64 = chunk length.
+                *v = _mm256_add_ps(*v, _mm256_loadu_ps(chunk.as_ptr().add(8 * k)));
+            }
+        }
+        let mut sum = _mm256_setzero_ps();
+        for v in acc {
+            sum = _mm256_add_ps(sum, v);
+        }
+        _mm256_cvtss_f32(sum)
+    }
+    if !Kernel::Avx2Fma.is_available() {
+        return None;
+    }
+    let buffer = vec![1.0_f32; bytes / 4];
+    // SAFETY: AVX2 checked above.
+    let seconds = best_seconds(300, || {
+        black_box(unsafe { read(black_box(&buffer)) });
+    });
+    Some(bytes as f64 / seconds)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn read_bytes_per_s(_bytes: usize) -> Option<f64> {
+    None
+}
+
+fn ratio(median_us: f64, floor_us: Option<f64>, what: &str) -> String {
+    floor_us
+        .map(|f| format!(" = {:.2}x {what}", median_us / f))
+        .unwrap_or_default()
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let widths = [&[OBS][..], &HIDDEN, &[ACT]].concat();
+    let single = Controller::single(random_mlp("actor", &widths, true, 1)?);
+    let hierarchical = random_hierarchical(OBS, &HIDDEN, ACT, 2, 2)?;
+    // Weight and bias bytes one act reads: the actor, or the selector and one skill.
+    let weight_bytes = |c: &Controller, nets: usize| {
+        c.networks()
+            .take(nets)
+            .map(|m| 4 * (m.macs() + m.widths()[1..].iter().sum::<usize>()))
+            .sum::<usize>()
+    };
+    let single_bytes = weight_bytes(&single, 1);
+
+    println!(
+        "policy inference, batch 1, one thread: median of {RUNS} timed runs after {WARMUP} warm-up"
+    );
+    println!(
+        "timer overhead (median of an empty timed region): {:.0} ns, included in the timings",
+        timer_overhead_ns()
+    );
+    let peak = peak_macs_per_s();
+    let l1_rate = read_bytes_per_s(16 << 10);
+    let read_rate = read_bytes_per_s(single_bytes);
+    match (peak, l1_rate, read_rate) {
+        (Some(p), Some(l1), Some(r)) => {
+            println!(
+                "peak FMA rate (AVX2, registers only): {:.1} G MAC/s",
+                p / 1e9
+            );
+            println!(
+                "cached read: 16 KiB (L1) {:.1} GB/s, {} KiB (weights' size, L2) {:.1} GB/s",
+                l1 / 1e9,
+                single_bytes / 1024,
+                r / 1e9
+            );
+        }
+        _ => println!("floors not measured: they use AVX2+FMA, which this CPU lacks"),
+    }
+    let evict = vec![1.0_f32; 2 << 20]; // 8 MiB > L2: the weights come back from L3, as after a busy control tick
+
+    for (name, controller, nets) in [
+        ("single 45-512-256-128-12", &single, 1),
+        ("hierarchical, 2 skills", &hierarchical, 2),
+    ] {
+        let macs = controller.macs_per_act();
+        let bytes = weight_bytes(controller, nets);
+        let compute_floor = peak.map(|p| macs as f64 / p * 1e6);
+        let stream_floor = read_rate.map(|r| bytes as f64 / r * 1e6);
+        println!();
+        println!(
+            "{name}: {macs} MACs and {} KiB of weights per act",
+            bytes / 1024
+        );
+        if let (Some(c), Some(m)) = (compute_floor, stream_floor) {
+            println!("  floors: arithmetic {c:.2} us (MACs / peak FMA), weight streaming {m:.2} us (bytes / L2 read rate)");
+        }
+        for kernel in [Kernel::Avx2Fma, Kernel::Portable] {
+            let mut c = controller.clone();
+            if !c.set_kernel(kernel) {
+                println!("  {kernel:?}: not available on this CPU");
+                continue;
+            }
+            for (label, evict) in [("warm", None), ("L2-cold", Some(&evict[..]))] {
+                let s = time_act(&c, evict);
+                println!(
+                    "  {:<16} median {:6.2} us (p10 {:.2}, p99 {:.2}){}{}",
+                    format!("{kernel:?} {label}:"),
+                    s.median_us,
+                    s.p10_us,
+                    s.p99_us,
+                    ratio(s.median_us, compute_floor, "arithmetic floor"),
+                    ratio(s.median_us, stream_floor, "streaming floor"),
+                );
+            }
+        }
+    }
+    Ok(())
+}

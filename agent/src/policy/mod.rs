@@ -1,0 +1,30 @@
+//! Policies: the file format that is the contract between trainer and robot ([`PolicyFile`], byte layout in
+//! [`format`] and `agent/POLICY_FORMAT.md`) and allocation-free batch-1 inference ([`Controller::act`]).
+//!
+//! Usage on the robot: `PolicyFile::load(path, &spec)` off the control thread, then on it
+//! `let mut scratch = controller.scratch();` once and `controller.act(&obs, &mut scratch, &mut action)` each tick.
+
+mod controller;
+mod elu;
+mod error;
+mod file;
+pub mod format;
+mod header;
+mod header_checks;
+mod kernel;
+mod meta;
+mod mlp;
+pub mod synth;
+
+#[cfg(test)]
+mod format_tests;
+#[cfg(test)]
+mod inference_tests;
+
+pub use controller::{Choice, Controller, Kind, Scratch};
+pub use error::PolicyError;
+pub use file::{PolicyFile, RobotSpec};
+pub use format::{FORMAT_VERSION, MAGIC, MAX_FILE_BYTES, MAX_HEADER_BYTES};
+pub use kernel::Kernel;
+pub use meta::TrainingMeta;
+pub use mlp::{Activation, Layer, Mlp, Normaliser, MAX_WIDTH};
