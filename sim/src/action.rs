@@ -9,7 +9,13 @@ pub const ACTION_SCALE: f32 = 0.1;
 /// Clips a raw policy output to the action range; non-finite entries become 0 so that they cannot reach a joint.
 #[inline]
 pub fn clip_action(a: &[f32; ACTION_DIM]) -> [f32; ACTION_DIM] {
-    a.map(|v| if v.is_finite() { v.clamp(-ACTION_CLIP, ACTION_CLIP) } else { 0.0 })
+    a.map(|v| {
+        if v.is_finite() {
+            v.clamp(-ACTION_CLIP, ACTION_CLIP)
+        } else {
+            0.0
+        }
+    })
 }
 
 /// Joint position targets for the PD servo from the current positions and a (clipped) action.

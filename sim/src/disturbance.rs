@@ -50,23 +50,39 @@ impl Disturbance {
         let point_ok = |p: &[f32; 3]| finite(p) && norm(p) <= MAX_POINT;
         let duration_ok = |d: f32| d.is_finite() && d > 0.0 && d <= MAX_DURATION;
         match self {
-            Disturbance::Kick { force, point, duration } => {
+            Disturbance::Kick {
+                force,
+                point,
+                duration,
+            } => {
                 if !finite(force) || norm(force) > MAX_FORCE {
-                    return Err(format!("kick force must be finite and at most {MAX_FORCE} N"));
+                    return Err(format!(
+                        "kick force must be finite and at most {MAX_FORCE} N"
+                    ));
                 }
                 if !point_ok(point) {
-                    return Err(format!("kick point must be within {MAX_POINT} m of the base"));
+                    return Err(format!(
+                        "kick point must be within {MAX_POINT} m of the base"
+                    ));
                 }
                 if !duration_ok(*duration) {
                     return Err(format!("kick duration must be in (0, {MAX_DURATION}] s"));
                 }
             }
-            Disturbance::Impulse { impulse, point, duration } => {
+            Disturbance::Impulse {
+                impulse,
+                point,
+                duration,
+            } => {
                 if !finite(impulse) || norm(impulse) > MAX_IMPULSE {
-                    return Err(format!("impulse must be finite and at most {MAX_IMPULSE} N·s"));
+                    return Err(format!(
+                        "impulse must be finite and at most {MAX_IMPULSE} N·s"
+                    ));
                 }
                 if !point_ok(point) {
-                    return Err(format!("impulse point must be within {MAX_POINT} m of the base"));
+                    return Err(format!(
+                        "impulse point must be within {MAX_POINT} m of the base"
+                    ));
                 }
                 if !duration_ok(*duration) {
                     return Err(format!("impulse duration must be in (0, {MAX_DURATION}] s"));
@@ -74,7 +90,9 @@ impl Disturbance {
             }
             Disturbance::Push { delta_v } => {
                 if !finite(delta_v) || norm(delta_v) > MAX_DELTA_V {
-                    return Err(format!("push delta_v must be finite and at most {MAX_DELTA_V} m/s"));
+                    return Err(format!(
+                        "push delta_v must be finite and at most {MAX_DELTA_V} m/s"
+                    ));
                 }
             }
             Disturbance::Flip { height } => {
@@ -100,8 +118,16 @@ impl Disturbance {
     /// Applies a validated disturbance to the world.
     pub fn apply(&self, world: &mut World) {
         match self {
-            Disturbance::Kick { force, point, duration } => world.kick(*force, *point, *duration),
-            Disturbance::Impulse { impulse, point, duration } => {
+            Disturbance::Kick {
+                force,
+                point,
+                duration,
+            } => world.kick(*force, *point, *duration),
+            Disturbance::Impulse {
+                impulse,
+                point,
+                duration,
+            } => {
                 let f = impulse.map(|i| i / duration);
                 world.kick(f, *point, *duration)
             }
@@ -112,14 +138,20 @@ impl Disturbance {
                 let ground = world.terrain().height_at(t.x, t.y);
                 let rot = Rotation::from_rotation_x(std::f32::consts::PI) * pose.rotation;
                 let q = world.joints().0;
-                world.place(Pose::from_parts(Vector::new(t.x, t.y, ground + height), rot), &q);
+                world.place(
+                    Pose::from_parts(Vector::new(t.x, t.y, ground + height), rot),
+                    &q,
+                );
             }
             Disturbance::Drop { height, rpy, q } => {
                 let t = world.base_pose().translation;
                 let ground = world.terrain().height_at(t.x, t.y);
                 let rot = Rotation::from_euler(glam_euler(), rpy[2], rpy[1], rpy[0]);
                 let q = q.unwrap_or_else(|| world.joints().0);
-                world.place(Pose::from_parts(Vector::new(t.x, t.y, ground + height), rot), &q);
+                world.place(
+                    Pose::from_parts(Vector::new(t.x, t.y, ground + height), rot),
+                    &q,
+                );
             }
         }
     }
@@ -137,17 +169,43 @@ mod tests {
     #[test]
     fn out_of_range_arguments_are_refused() {
         let bad = [
-            Disturbance::Kick { force: [1e5, 0.0, 0.0], point: [0.0; 3], duration: 0.1 },
-            Disturbance::Kick { force: [10.0, 0.0, 0.0], point: [0.0; 3], duration: 0.0 },
-            Disturbance::Impulse { impulse: [f32::NAN, 0.0, 0.0], point: [0.0; 3], duration: 0.1 },
-            Disturbance::Impulse { impulse: [10.0, 0.0, 0.0], point: [3.0, 0.0, 0.0], duration: 0.1 },
-            Disturbance::Push { delta_v: [20.0, 0.0, 0.0] },
+            Disturbance::Kick {
+                force: [1e5, 0.0, 0.0],
+                point: [0.0; 3],
+                duration: 0.1,
+            },
+            Disturbance::Kick {
+                force: [10.0, 0.0, 0.0],
+                point: [0.0; 3],
+                duration: 0.0,
+            },
+            Disturbance::Impulse {
+                impulse: [f32::NAN, 0.0, 0.0],
+                point: [0.0; 3],
+                duration: 0.1,
+            },
+            Disturbance::Impulse {
+                impulse: [10.0, 0.0, 0.0],
+                point: [3.0, 0.0, 0.0],
+                duration: 0.1,
+            },
+            Disturbance::Push {
+                delta_v: [20.0, 0.0, 0.0],
+            },
             Disturbance::Flip { height: -1.0 },
-            Disturbance::Drop { height: 1.0, rpy: [f32::INFINITY, 0.0, 0.0], q: None },
+            Disturbance::Drop {
+                height: 1.0,
+                rpy: [f32::INFINITY, 0.0, 0.0],
+                q: None,
+            },
         ];
         for d in bad {
             assert!(d.validate().is_err(), "{d:?}");
         }
-        assert!(Disturbance::Push { delta_v: [1.0, 0.0, 0.0] }.validate().is_ok());
+        assert!(Disturbance::Push {
+            delta_v: [1.0, 0.0, 0.0]
+        }
+        .validate()
+        .is_ok());
     }
 }

@@ -54,10 +54,19 @@ impl EnvConfig {
         self.randomization.validate()?;
         self.noise.validate()?;
         if !(1..=100).contains(&self.decimation) {
-            return Err(format!("env.decimation must be in 1..=100, got {}", self.decimation));
+            return Err(format!(
+                "env.decimation must be in 1..=100, got {}",
+                self.decimation
+            ));
         }
-        if !(self.episode_length.is_finite() && self.episode_length > 0.0 && self.episode_length <= 3600.0) {
-            return Err(format!("env.episode_length must be in (0, 3600] s, got {}", self.episode_length));
+        if !(self.episode_length.is_finite()
+            && self.episode_length > 0.0
+            && self.episode_length <= 3600.0)
+        {
+            return Err(format!(
+                "env.episode_length must be in (0, 3600] s, got {}",
+                self.episode_length
+            ));
         }
         Ok(())
     }
@@ -130,7 +139,8 @@ impl Env {
     /// the sequence does not depend on what other environments or threads do.
     pub fn reset(&mut self) {
         self.episode += 1;
-        self.rng = StdRng::seed_from_u64(self.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ self.episode);
+        self.rng =
+            StdRng::seed_from_u64(self.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ self.episode);
         let cfg = self.config.clone();
         let robot = self.world.robot().clone();
         let terrain = self.world.terrain().clone();
@@ -165,7 +175,8 @@ impl Env {
         let a = clip_action(action);
         let q_des = joint_targets(&self.state.q, &a);
         self.world.set_targets(&q_des);
-        let push_every = (self.config.randomization.push_interval / self.config.physics.dt).round() as u64;
+        let push_every =
+            (self.config.randomization.push_interval / self.config.physics.dt).round() as u64;
         let mut outcome = StepOutcome::default();
         for _ in 0..self.config.decimation {
             self.since_push += 1;

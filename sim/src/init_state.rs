@@ -51,11 +51,15 @@ impl InitConfig {
     pub fn validate(&self) -> Result<(), String> {
         let p = [self.p_random_drop, self.p_upright_drop, self.p_standing];
         if p.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || p.iter().sum::<f32>() <= 0.0 {
-            return Err(format!("init probabilities must be >= 0 and not all 0, got {p:?}"));
+            return Err(format!(
+                "init probabilities must be >= 0 and not all 0, got {p:?}"
+            ));
         }
         let [lo, hi] = self.drop_height;
         if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi && hi <= 10.0) {
-            return Err(format!("init.drop_height must satisfy 0 < min <= max <= 10 m, got {lo}..{hi}"));
+            return Err(format!(
+                "init.drop_height must satisfy 0 < min <= max <= 10 m, got {lo}..{hi}"
+            ));
         }
         for (name, v) in [
             ("upright_max_tilt", self.upright_max_tilt),
@@ -90,7 +94,9 @@ impl InitConfig {
         ground: f32,
         rng: &mut impl Rng,
     ) -> (Pose, [f32; NUM_JOINTS]) {
-        let yaw = Rotation::from_rotation_z(rng.random_range(-std::f32::consts::PI..std::f32::consts::PI));
+        let yaw = Rotation::from_rotation_z(
+            rng.random_range(-std::f32::consts::PI..std::f32::consts::PI),
+        );
         let [lo, hi] = self.drop_height;
         let uniform_q: [f32; NUM_JOINTS] =
             std::array::from_fn(|j| rng.random_range(robot.lower[j]..=robot.upper[j]));
@@ -114,7 +120,8 @@ impl InitConfig {
                 let q = std::array::from_fn(|j| {
                     (robot.standing()[j] + sq.sample(rng)).clamp(robot.lower[j], robot.upper[j])
                 });
-                let tilt = Rotation::from_rotation_x(st.sample(rng)) * Rotation::from_rotation_y(st.sample(rng));
+                let tilt = Rotation::from_rotation_x(st.sample(rng))
+                    * Rotation::from_rotation_y(st.sample(rng));
                 // A little above the kinematic standing height so the feet do not start inside the ground.
                 let z = ground + robot.standing_height() + 0.02;
                 (Pose::from_parts(Vector::new(0.0, 0.0, z), tilt * yaw), q)
@@ -155,8 +162,8 @@ mod tests {
                 inverted += 1;
             }
             assert!((0.8..=1.0).contains(&pose.translation.z));
-            for j in 0..NUM_JOINTS {
-                assert!(robot.lower[j] <= q[j] && q[j] <= robot.upper[j]);
+            for (j, qj) in q.iter().enumerate() {
+                assert!(robot.lower[j] <= *qj && *qj <= robot.upper[j]);
             }
         }
         // Uniform on the sphere: P(up.z < -0.9) = 0.05, and the mean of up.z is 0.
@@ -186,8 +193,15 @@ mod tests {
         };
         let mut rng = rand::rngs::StdRng::seed_from_u64(7);
         let n = 8000;
-        let up = (0..n).filter(|_| cfg.kind(&mut rng) == InitKind::UprightDrop).count();
+        let up = (0..n)
+            .filter(|_| cfg.kind(&mut rng) == InitKind::UprightDrop)
+            .count();
         assert!((up as f32 / n as f32 - 0.5).abs() < 0.03);
-        assert!(InitConfig { drop_height: [1.0, 0.5], ..Default::default() }.validate().is_err());
+        assert!(InitConfig {
+            drop_height: [1.0, 0.5],
+            ..Default::default()
+        }
+        .validate()
+        .is_err());
     }
 }

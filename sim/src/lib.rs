@@ -13,6 +13,7 @@ pub mod pd;
 pub mod randomization;
 pub mod render;
 pub mod robot;
+pub mod scene;
 pub mod state;
 pub mod terrain;
 pub mod vec_env;

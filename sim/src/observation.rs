@@ -54,9 +54,17 @@ impl ObsNoise {
     }
 
     pub fn validate(&self) -> Result<(), String> {
-        let all = [self.joint_pos, self.joint_vel, self.lin_vel, self.ang_vel, self.gravity];
+        let all = [
+            self.joint_pos,
+            self.joint_vel,
+            self.lin_vel,
+            self.ang_vel,
+            self.gravity,
+        ];
         if all.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-            return Err(format!("observation noise must be finite and >= 0, got {self:?}"));
+            return Err(format!(
+                "observation noise must be finite and >= 0, got {self:?}"
+            ));
         }
         Ok(())
     }
@@ -80,7 +88,11 @@ impl ObsNoise {
 }
 
 /// Writes the noiseless observation of `state` with the previous action.
-pub fn build_observation(state: &RobotState, prev_action: &[f32; NUM_JOINTS], out: &mut [f32; OBS_DIM]) {
+pub fn build_observation(
+    state: &RobotState,
+    prev_action: &[f32; NUM_JOINTS],
+    out: &mut [f32; OBS_DIM],
+) {
     use layout::*;
     out[LIN_VEL..LIN_VEL + 3].copy_from_slice(&state.lin_vel);
     out[ANG_VEL..ANG_VEL + 3].copy_from_slice(&state.ang_vel);
@@ -129,7 +141,11 @@ mod tests {
             assert_eq!(&o[6..9], &[0.0; 3]);
             max_q = o[9..21].iter().fold(max_q, |m, v| m.max(v.abs()));
             max_qd = o[21..33].iter().fold(max_qd, |m, v| m.max(v.abs()));
-            assert_eq!(&o[33..45], &[0.0; 12], "the previous action is known exactly");
+            assert_eq!(
+                &o[33..45],
+                &[0.0; 12],
+                "the previous action is known exactly"
+            );
         }
         // Bounded by the half-widths and actually reaching near them.
         for (m, h) in [(max_v, 0.1), (max_w, 0.2), (max_q, 0.01), (max_qd, 1.5)] {

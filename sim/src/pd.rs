@@ -36,7 +36,11 @@ impl Actuators {
                 return Err(format!("actuators.{name} must be finite and > 0, got {v}"));
             }
         }
-        for (name, v) in [("kd", self.kd), ("armature", self.armature), ("damping", self.damping)] {
+        for (name, v) in [
+            ("kd", self.kd),
+            ("armature", self.armature),
+            ("damping", self.damping),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("actuators.{name} must be finite and >= 0, got {v}"));
             }

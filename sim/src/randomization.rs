@@ -53,7 +53,10 @@ impl Randomization {
             ));
         }
         if !(self.push_interval.is_finite() && self.push_interval >= 0.0) {
-            return Err(format!("randomization.push_interval must be >= 0, got {}", self.push_interval));
+            return Err(format!(
+                "randomization.push_interval must be >= 0, got {}",
+                self.push_interval
+            ));
         }
         if !(self.push_max_velocity.is_finite() && self.push_max_velocity >= 0.0) {
             return Err(format!(
@@ -106,9 +109,20 @@ mod tests {
             p = p.max(v[0].abs()).max(v[1].abs());
             assert_eq!(v[2], 0.0);
         }
-        assert!(m[0] >= -5.0 && m[0] < -4.9 && m[1] <= 5.0 && m[1] > 4.9, "{m:?}");
-        assert!(f[0] >= 0.5 && f[0] < 0.51 && f[1] <= 1.25 && f[1] > 1.24, "{f:?}");
+        assert!(
+            m[0] >= -5.0 && m[0] < -4.9 && m[1] <= 5.0 && m[1] > 4.9,
+            "{m:?}"
+        );
+        assert!(
+            f[0] >= 0.5 && f[0] < 0.51 && f[1] <= 1.25 && f[1] > 1.24,
+            "{f:?}"
+        );
         assert!(p <= 2.0 && p > 1.99);
-        assert!(Randomization { friction: [1.0, 0.5], ..Default::default() }.validate().is_err());
+        assert!(Randomization {
+            friction: [1.0, 0.5],
+            ..Default::default()
+        }
+        .validate()
+        .is_err());
     }
 }

@@ -135,8 +135,8 @@ impl Robot {
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             ..Default::default()
         };
-        let (template, urdf_robot) = UrdfRobot::from_str(urdf, options, Path::new("."))
-            .map_err(|e| SimError::Urdf {
+        let (template, urdf_robot) =
+            UrdfRobot::from_str(urdf, options, Path::new(".")).map_err(|e| SimError::Urdf {
                 path: urdf_path.to_path_buf(),
                 message: e.to_string(),
             })?;
@@ -161,7 +161,7 @@ impl Robot {
             if !matches!(src.joint_type, rapier3d_urdf::urdf_rs::JointType::Revolute) {
                 return Err(bad(format!("joint {name:?} must be revolute")));
             }
-            if !(src.limit.lower < src.limit.upper) {
+            if src.limit.lower.partial_cmp(&src.limit.upper) != Some(std::cmp::Ordering::Less) {
                 return Err(bad(format!(
                     "joint {name:?} has no valid limits ({} .. {})",
                     src.limit.lower, src.limit.upper
@@ -194,7 +194,11 @@ impl Robot {
                 }
             }
         }
-        let total_mass = urdf_robot.links.iter().map(|l| l.inertial.mass.value as f32).sum();
+        let total_mass = urdf_robot
+            .links
+            .iter()
+            .map(|l| l.inertial.mass.value as f32)
+            .sum();
         let mut robot = Self {
             config,
             lower,
@@ -267,7 +271,11 @@ mod tests {
         assert_eq!(r.actuators().kp, 200.0);
         assert_eq!(r.actuators().torque_limit, 89.8);
         assert_eq!(r.success_height(), 0.55);
-        assert!((0.60..=0.65).contains(&r.standing_height()), "{}", r.standing_height());
+        assert!(
+            (0.60..=0.65).contains(&r.standing_height()),
+            "{}",
+            r.standing_height()
+        );
         assert!(r.kinematic_height(r.sitting()) < 0.4);
     }
 
@@ -304,10 +312,14 @@ mod tests {
         let e = Robot::from_parts(c, &urdf(), p).unwrap_err().to_string();
         assert!(e.contains("outside the limits"), "{e}");
 
-        let e = Robot::from_parts(config(), "<robot", p).unwrap_err().to_string();
+        let e = Robot::from_parts(config(), "<robot", p)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("invalid URDF"), "{e}");
 
-        let e = Robot::load("/nonexistent/robot.toml").unwrap_err().to_string();
+        let e = Robot::load("/nonexistent/robot.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("cannot read"), "{e}");
     }
 }

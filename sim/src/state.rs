@@ -36,7 +36,10 @@ impl RobotState {
     /// Roll and pitch (rad) from the projected gravity: zero when upright.
     pub fn roll_pitch(&self) -> (f32, f32) {
         let g = self.projected_gravity;
-        ((-g[1]).atan2(-g[2]), g[0].atan2((g[1] * g[1] + g[2] * g[2]).sqrt()))
+        (
+            (-g[1]).atan2(-g[2]),
+            g[0].atan2((g[1] * g[1] + g[2] * g[2]).sqrt()),
+        )
     }
 
     /// True when the base is upright within `max_tilt` radians.

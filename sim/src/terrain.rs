@@ -17,7 +17,10 @@ pub enum TerrainConfig {
     Flat,
     /// A straight staircase along x. The seed picks where the step edges fall under the start and whether it rises
     /// toward +x or −x.
-    Stairs { rise: f32, tread: f32 },
+    Stairs {
+        rise: f32,
+        tread: f32,
+    },
 }
 
 impl TerrainConfig {
@@ -90,7 +93,9 @@ impl Terrain {
     pub fn insert(&self, colliders: &mut ColliderSet, friction: f32) {
         match *self {
             Terrain::Flat => {
-                colliders.insert(ColliderBuilder::new(SharedShape::halfspace(Vector::Z)).friction(friction));
+                colliders.insert(
+                    ColliderBuilder::new(SharedShape::halfspace(Vector::Z)).friction(friction),
+                );
             }
             Terrain::Stairs {
                 rise,
@@ -134,7 +139,10 @@ impl Terrain {
             .filter_map(|(_, c)| {
                 let b = c.shape().as_cuboid()?;
                 let t = c.translation();
-                Some(([t.x, t.y, t.z], [b.half_extents.x, b.half_extents.y, b.half_extents.z]))
+                Some((
+                    [t.x, t.y, t.z],
+                    [b.half_extents.x, b.half_extents.y, b.half_extents.z],
+                ))
             })
             .collect()
     }
@@ -195,7 +203,17 @@ mod tests {
 
     #[test]
     fn bad_stairs_are_refused() {
-        assert!(TerrainConfig::Stairs { rise: -0.1, tread: 0.3 }.validate().is_err());
-        assert!(TerrainConfig::Stairs { rise: 0.1, tread: f32::NAN }.validate().is_err());
+        assert!(TerrainConfig::Stairs {
+            rise: -0.1,
+            tread: 0.3
+        }
+        .validate()
+        .is_err());
+        assert!(TerrainConfig::Stairs {
+            rise: 0.1,
+            tread: f32::NAN
+        }
+        .validate()
+        .is_err());
     }
 }

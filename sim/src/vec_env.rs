@@ -31,10 +31,18 @@ pub struct VecEnv {
 
 impl VecEnv {
     /// `n` environments seeded `seed, seed+1, …` (hashed inside), stepped on `threads` threads (0 = all cores).
-    pub fn new(robot: Arc<Robot>, config: EnvConfig, n: usize, seed: u64, threads: usize) -> Result<Self> {
+    pub fn new(
+        robot: Arc<Robot>,
+        config: EnvConfig,
+        n: usize,
+        seed: u64,
+        threads: usize,
+    ) -> Result<Self> {
         config.validate().map_err(SimError::Config)?;
         if n == 0 {
-            return Err(SimError::Config("the number of environments must be at least 1".into()));
+            return Err(SimError::Config(
+                "the number of environments must be at least 1".into(),
+            ));
         }
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -77,7 +85,11 @@ impl VecEnv {
 
     /// Current observations (num_envs × OBS_DIM), with fresh noise.
     pub fn observe(&mut self, obs: &mut [f32]) {
-        assert_eq!(obs.len(), self.envs.len() * OBS_DIM, "observation buffer size");
+        assert_eq!(
+            obs.len(),
+            self.envs.len() * OBS_DIM,
+            "observation buffer size"
+        );
         self.pool.install(|| {
             self.envs
                 .par_iter_mut()

@@ -34,12 +34,17 @@ impl Default for PhysicsParams {
 impl PhysicsParams {
     pub fn validate(&self) -> Result<(), String> {
         if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 0.02) {
-            return Err(format!("physics.dt must be in (0, 0.02] s, got {}", self.dt));
+            return Err(format!(
+                "physics.dt must be in (0, 0.02] s, got {}",
+                self.dt
+            ));
         }
         if !(1..=50).contains(&self.solver_iterations) || !(1..=50).contains(&self.pgs_iterations) {
             return Err("physics solver iterations must be in 1..=50".into());
         }
-        if !(self.prediction_distance.is_finite() && (0.0..=0.1).contains(&self.prediction_distance)) {
+        if !(self.prediction_distance.is_finite()
+            && (0.0..=0.1).contains(&self.prediction_distance))
+        {
             return Err(format!(
                 "physics.prediction_distance must be in [0, 0.1] m, got {}",
                 self.prediction_distance
@@ -135,8 +140,11 @@ impl World {
         let base = &mut urdf.links[robot.base_link].body;
         if body.base_mass_delta != 0.0 {
             // Before insertion the URDF's inertial is held as additional mass properties: scale it whole.
-            if let Some(RigidBodyAdditionalMassProps::MassProps(props)) =
-                base.mass_properties().additional_local_mprops.as_deref().cloned()
+            if let Some(RigidBodyAdditionalMassProps::MassProps(props)) = base
+                .mass_properties()
+                .additional_local_mprops
+                .as_deref()
+                .cloned()
             {
                 let m = props.mass();
                 let scale = (m + body.base_mass_delta).max(0.1 * m) / m;
@@ -153,7 +161,8 @@ impl World {
             for (ci, c) in link.colliders.iter_mut().enumerate() {
                 c.collider.set_friction(body.friction);
                 let leg = robot.feet.iter().position(|&f| f == (li, ci));
-                c.collider.user_data = TAG_ROBOT | ((li as u128) << 8) | leg.map_or(0, |l| l as u128 + 1);
+                c.collider.user_data =
+                    TAG_ROBOT | ((li as u128) << 8) | leg.map_or(0, |l| l as u128 + 1);
             }
         }
         urdf.append_transform(&base_pose);
@@ -192,7 +201,11 @@ impl World {
                 .rigid_body_handle();
             joint_link[j] = link.link_id();
             joint_dof[j] = link.assembly_id();
-            joint_bodies[j] = (child, parent, link.joint().data.local_frame2.rotation * Vector::X);
+            joint_bodies[j] = (
+                child,
+                parent,
+                link.joint().data.local_frame2.rotation * Vector::X,
+            );
             disp[link.assembly_id()] = q[j];
         }
         let act = robot.actuators();
@@ -261,7 +274,11 @@ impl World {
     }
 
     fn multibody(&self) -> &Multibody {
-        &self.pw.multibody_joints.get(self.multibody).expect("own multibody").0
+        self.pw
+            .multibody_joints
+            .get(self.multibody)
+            .expect("own multibody")
+            .0
     }
 
     /// Joint positions and velocities.
@@ -272,7 +289,9 @@ impl World {
         let mut qd = [0.0; NUM_JOINTS];
         for j in 0..NUM_JOINTS {
             // A revolute joint's free axis is its local AngX, coordinate 3.
-            q[j] = mb.link(self.joint_link[j]).map_or(0.0, |l| l.joint().coords()[3]);
+            q[j] = mb
+                .link(self.joint_link[j])
+                .map_or(0.0, |l| l.joint().coords()[3]);
             qd[j] = v[self.joint_dof[j]];
         }
         (q, qd)
@@ -331,7 +350,8 @@ impl World {
             self.qd_prev[j] = qd[j];
         }
         let rb = &self.pw.bodies[self.base];
-        let finite = rb.translation().is_finite() && rb.linvel().is_finite() && rb.angvel().is_finite();
+        let finite =
+            rb.translation().is_finite() && rb.linvel().is_finite() && rb.angvel().is_finite();
         if !finite {
             return Err(Fault::NonFinite);
         }
@@ -468,7 +488,11 @@ mod tests {
     fn momentum(w: &World) -> (Vector, Vector, f32, f32) {
         let rbs: Vec<_> = w.bodies.iter().map(|&h| &w.pw.bodies[h]).collect();
         let mass: f32 = rbs.iter().map(|rb| rb.mass()).sum();
-        let com = rbs.iter().map(|rb| rb.center_of_mass() * rb.mass()).sum::<Vector>() / mass;
+        let com = rbs
+            .iter()
+            .map(|rb| rb.center_of_mass() * rb.mass())
+            .sum::<Vector>()
+            / mass;
         let (mut p, mut l, mut p_scale, mut l_scale) = (Vector::ZERO, Vector::ZERO, 0.0, 0.0);
         for rb in rbs {
             let mp = &rb.mass_properties().local_mprops;
@@ -512,10 +536,18 @@ mod tests {
             worst_p = worst_p.max(p.length() / ps.max(1e-3));
             worst_l = worst_l.max(l.length() / ls.max(1e-3));
         }
-        let moved = w.joints().0.iter().zip(&q).all(|(a, b)| (a - b).abs() > 0.1);
+        let moved = w
+            .joints()
+            .0
+            .iter()
+            .zip(&q)
+            .all(|(a, b)| (a - b).abs() > 0.1);
         assert!(moved, "every joint moved toward its target");
         // Rapier's semi-implicit Coriolis terms are not exactly momentum-conserving; a misplaced reaction torque
         // would make the totals as large as the parts.
-        assert!(worst_p < 0.05 && worst_l < 0.05, "relative momentum {worst_p}, angular {worst_l}");
+        assert!(
+            worst_p < 0.05 && worst_l < 0.05,
+            "relative momentum {worst_p}, angular {worst_l}"
+        );
     }
 }

@@ -37,20 +37,43 @@ fn standing_under_pd_holds_height_and_place() {
         hmax = hmax.max(h);
     }
     let s1 = w.state();
-    eprintln!("standing height {:.4}..{:.4}, start {:.4}", hmin, hmax, s0.height);
-    assert!((0.60..=0.65).contains(&s0.height), "standing base height {}", s0.height);
+    eprintln!(
+        "standing height {:.4}..{:.4}, start {:.4}",
+        hmin, hmax, s0.height
+    );
+    assert!(
+        (0.60..=0.65).contains(&s0.height),
+        "standing base height {}",
+        s0.height
+    );
     assert!(hmax - hmin < 0.02, "height varied by {} m", hmax - hmin);
-    let drift = ((s1.base_pos[0] - s0.base_pos[0]).powi(2) + (s1.base_pos[1] - s0.base_pos[1]).powi(2)).sqrt();
+    let drift = ((s1.base_pos[0] - s0.base_pos[0]).powi(2)
+        + (s1.base_pos[1] - s0.base_pos[1]).powi(2))
+    .sqrt();
     assert!(drift < 0.05, "drifted {drift} m");
-    assert!(s1.foot_contact.iter().all(|&c| c), "all four feet on the ground: {:?}", s1.foot_contact);
+    assert!(
+        s1.foot_contact.iter().all(|&c| c),
+        "all four feet on the ground: {:?}",
+        s1.foot_contact
+    );
 }
 
 #[test]
 fn inverted_drop_from_one_metre_comes_to_rest_within_three_seconds() {
     let robot = robot();
     let q = *robot.standing();
-    let pose = Pose::from_parts(Vector::new(0.0, 0.0, 1.0), Rotation::from_rotation_x(std::f32::consts::PI));
-    let mut w = World::new(robot.clone(), Terrain::Flat, &PhysicsParams::default(), BodyParams::default(), pose, &q);
+    let pose = Pose::from_parts(
+        Vector::new(0.0, 0.0, 1.0),
+        Rotation::from_rotation_x(std::f32::consts::PI),
+    );
+    let mut w = World::new(
+        robot.clone(),
+        Terrain::Flat,
+        &PhysicsParams::default(),
+        BodyParams::default(),
+        pose,
+        &q,
+    );
     let (mut max_tau, mut max_qd) = (0.0f32, 0.0f32);
     for _ in 0..1200 {
         w.step().expect("no blow-up");
@@ -60,8 +83,15 @@ fn inverted_drop_from_one_metre_comes_to_rest_within_three_seconds() {
     let s = w.state();
     let speed = s.lin_vel.iter().map(|v| v * v).sum::<f32>().sqrt();
     let spin = s.ang_vel.iter().map(|v| v * v).sum::<f32>().sqrt();
-    assert!(speed < 0.05 && spin < 0.1, "still moving: {speed} m/s, {spin} rad/s");
-    assert!(s.projected_gravity[2] > 0.9, "lies on its back: {:?}", s.projected_gravity);
+    assert!(
+        speed < 0.05 && spin < 0.1,
+        "still moving: {speed} m/s, {spin} rad/s"
+    );
+    assert!(
+        s.projected_gravity[2] > 0.9,
+        "lies on its back: {:?}",
+        s.projected_gravity
+    );
     assert!(max_tau <= robot.actuators().torque_limit + 1e-4);
     assert!(max_qd < 60.0, "joint speeds stayed physical: {max_qd}");
 }
@@ -79,6 +109,7 @@ fn applied_torques_never_exceed_the_limit_and_joint_limits_hold() {
         &q,
     );
     let lim = robot.actuators().torque_limit;
+    let mut saturated = false;
     // Bang-bang targets far outside the joint range drive every joint into its stops.
     for k in 0..1600 {
         let sign = if (k / 200) % 2 == 0 { 1.0 } else { -1.0 };
@@ -86,24 +117,22 @@ fn applied_torques_never_exceed_the_limit_and_joint_limits_hold() {
         w.step().unwrap();
         for (j, t) in w.torques().iter().enumerate() {
             assert!(t.abs() <= lim + 1e-4, "joint {j} torque {t}");
+            saturated |= t.abs() >= lim - 1e-3;
         }
         let (q, _) = w.joints();
-        for j in 0..NUM_JOINTS {
+        for (j, &qj) in q.iter().enumerate() {
             // Rapier's limit is a soft constraint solved once per step: under full torque into the stop it
             // gives about 0.06 rad at one solver iteration.
             let slack = 0.1;
             assert!(
-                q[j] >= robot.lower[j] - slack && q[j] <= robot.upper[j] + slack,
-                "joint {j} at {} outside {}..{}",
-                q[j],
+                qj >= robot.lower[j] - slack && qj <= robot.upper[j] + slack,
+                "joint {j} at {qj} outside {}..{}",
                 robot.lower[j],
                 robot.upper[j]
             );
         }
     }
-    // The torques reached the limit: the test exercised the clip.
-    let (_, qd) = w.joints();
-    assert!(qd.iter().all(|v| v.is_finite()));
+    assert!(saturated, "the targets drove the torques into the clip");
 }
 
 #[test]
@@ -121,7 +150,10 @@ fn rolled_ninety_degrees_gives_sideways_gravity() {
     );
     let g = w.state().projected_gravity;
     // Rolled +90° about x: the body's y axis points down, so gravity is (0, −1, 0) in the body frame.
-    assert!(g[0].abs() < 1e-6 && (g[1] + 1.0).abs() < 1e-6 && g[2].abs() < 1e-6, "{g:?}");
+    assert!(
+        g[0].abs() < 1e-6 && (g[1] + 1.0).abs() < 1e-6 && g[2].abs() < 1e-6,
+        "{g:?}"
+    );
     let pitch = Rotation::from_rotation_y(-std::f32::consts::FRAC_PI_2);
     let mut w2 = w;
     w2.place(Pose::from_parts(Vector::new(0.0, 0.0, 2.0), pitch), &q);
@@ -158,7 +190,11 @@ fn the_second_robot_stands() {
         w.step().unwrap();
     }
     let s = w.state();
-    assert!(s.height > 0.9 * h0 && s.height > robot.success_height(), "height {} of {h0}", s.height);
+    assert!(
+        s.height > 0.9 * h0 && s.height > robot.success_height(),
+        "height {} of {h0}",
+        s.height
+    );
     assert!(s.is_upright(0.1));
 }
 
@@ -171,7 +207,10 @@ fn base_mass_randomisation_changes_the_simulated_mass() {
             robot.clone(),
             Terrain::Flat,
             &PhysicsParams::default(),
-            BodyParams { friction: 0.8, base_mass_delta: delta },
+            BodyParams {
+                friction: 0.8,
+                base_mass_delta: delta,
+            },
             Pose::from_translation(Vector::new(0.0, 0.0, 1.0)),
             &q,
         )

@@ -19,7 +19,9 @@ fn run(threads: usize, seed: u64, steps: usize) -> (Vec<f32>, Vec<f32>, u64) {
     let mut heights = Vec::new();
     for k in 0..steps {
         // A deterministic, varied action pattern.
-        let actions: Vec<f32> = (0..n * ACTION_DIM).map(|i| ((i * 7 + k * 3) % 11) as f32 - 5.0).collect();
+        let actions: Vec<f32> = (0..n * ACTION_DIM)
+            .map(|i| ((i * 7 + k * 3) % 11) as f32 - 5.0)
+            .collect();
         v.step(
             &actions,
             StepBuffers {
@@ -30,7 +32,10 @@ fn run(threads: usize, seed: u64, steps: usize) -> (Vec<f32>, Vec<f32>, u64) {
             },
             |env, _| env.state().height,
         );
-        assert!(obs.iter().chain(&rew).all(|x| x.is_finite()), "no NaN ever leaves the stepper");
+        assert!(
+            obs.iter().chain(&rew).all(|x| x.is_finite()),
+            "no NaN ever leaves the stepper"
+        );
         trace.extend_from_slice(&obs);
         heights.extend_from_slice(&rew);
     }
@@ -72,10 +77,18 @@ fn episodes_end_on_time_and_reset() {
         );
         if dones[0] {
             done_at.push(k);
-            assert_ne!(&term[..OBS_DIM], &obs[..OBS_DIM], "the terminal observation is the pre-reset one");
+            assert_ne!(
+                &term[..OBS_DIM],
+                &obs[..OBS_DIM],
+                "the terminal observation is the pre-reset one"
+            );
         }
     }
-    assert_eq!(done_at, vec![9, 19], "10 policy steps of 10 ms per 0.1 s episode");
+    assert_eq!(
+        done_at,
+        vec![9, 19],
+        "10 policy steps of 10 ms per 0.1 s episode"
+    );
     assert!(v.envs().iter().all(|e| e.step_in_episode() == 5));
 }
 

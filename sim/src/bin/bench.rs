@@ -1,0 +1,190 @@
+//! Physics benchmark: µs per step for one environment (standing, lying), policy steps/s for N environments, the
+//! effect of the solver levers, memory per environment — beside MuJoCo stepping the same URDF in the same run.
+//!
+//! `cargo run --release -p sim --bin bench` (needs `python3 -m pip install mujoco` for the anchor).
+
+use anyhow::{Context, Result};
+use sim::{
+    BodyParams, EnvConfig, PhysicsParams, Pose, Robot, Rotation, StepBuffers, Terrain, VecEnv,
+    Vector, World, ACTION_DIM, OBS_DIM,
+};
+use std::process::Command;
+use std::sync::Arc;
+use std::time::Instant;
+
+fn step_us(
+    robot: &Arc<Robot>,
+    physics: &PhysicsParams,
+    inverted: bool,
+    steps: usize,
+) -> (f64, f32) {
+    let q = *robot.standing();
+    let (z, rot) = if inverted {
+        (0.7, Rotation::from_rotation_x(std::f32::consts::PI))
+    } else {
+        (robot.standing_height() + 0.005, Rotation::IDENTITY)
+    };
+    let mut w = World::new(
+        robot.clone(),
+        Terrain::Flat,
+        physics,
+        BodyParams::default(),
+        Pose::from_parts(Vector::new(0.0, 0.0, z), rot),
+        &q,
+    );
+    for _ in 0..400 {
+        let _ = w.step();
+    }
+    let t = Instant::now();
+    for _ in 0..steps {
+        let _ = w.step();
+    }
+    (
+        t.elapsed().as_secs_f64() * 1e6 / steps as f64,
+        w.state().height,
+    )
+}
+
+fn policy_steps_per_s(robot: &Arc<Robot>, n: usize, iters: usize) -> Result<f64> {
+    let mut v = VecEnv::new(robot.clone(), EnvConfig::default(), n, 7, 0)?;
+    let mut obs = vec![0.0; n * OBS_DIM];
+    let mut term = vec![0.0; n * OBS_DIM];
+    let mut rew = vec![0.0; n];
+    let mut dones = vec![false; n];
+    let actions: Vec<f32> = (0..n * ACTION_DIM)
+        .map(|i| ((i * 37) % 11) as f32 * 0.4 - 2.0)
+        .collect();
+    let mut run = |k: usize| {
+        for _ in 0..k {
+            v.step(
+                &actions,
+                StepBuffers {
+                    obs: &mut obs,
+                    rewards: &mut rew,
+                    dones: &mut dones,
+                    terminal_obs: &mut term,
+                },
+                |e, _| e.state().height,
+            );
+        }
+    };
+    run(5);
+    let t = Instant::now();
+    run(iters);
+    Ok((n * iters) as f64 / t.elapsed().as_secs_f64())
+}
+
+fn rss_bytes() -> u64 {
+    std::fs::read_to_string("/proc/self/statm")
+        .ok()
+        .and_then(|s| {
+            s.split_whitespace()
+                .nth(1)
+                .and_then(|v| v.parse::<u64>().ok())
+        })
+        .map_or(0, |pages| pages * 4096)
+}
+
+/// MuJoCo's µs per step for (upright, inverted), from the anchor script.
+fn mujoco_anchor() -> Result<(f64, f64)> {
+    let urdf = Robot::shipped_dir().join("aidin8.urdf");
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/anchors/mujoco_step.py");
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg(&urdf)
+        .args(["--kp", "200", "--kd", "3", "--tau", "89.8", "--hz", "400"])
+        .output()
+        .with_context(|| format!("running {}", script.display()))?;
+    if !out.status.success() {
+        anyhow::bail!("anchor failed: {}", String::from_utf8_lossy(&out.stderr));
+    }
+    let mut us = (f64::NAN, f64::NAN);
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let v: serde_json::Value = serde_json::from_str(line)?;
+        let t = v["us_per_step"].as_f64().unwrap_or(f64::NAN);
+        match v["posture"].as_str() {
+            Some("upright") => us.0 = t,
+            Some("inverted") => us.1 = t,
+            _ => {}
+        }
+    }
+    Ok(us)
+}
+
+fn main() -> Result<()> {
+    let robot = Arc::new(Robot::aidin8()?);
+    let steps = 20_000;
+    let defaults = PhysicsParams::default();
+    let (mj_up, mj_inv) = match mujoco_anchor() {
+        Ok(v) => v,
+        Err(e) => {
+            eprintln!("MuJoCo anchor unavailable ({e:#}); ratios will be NaN");
+            (f64::NAN, f64::NAN)
+        }
+    };
+    let (up, h_up) = step_us(&robot, &defaults, false, steps);
+    let (inv, h_inv) = step_us(&robot, &defaults, true, steps);
+    println!(
+        "one environment, dt = 1/400 s, {} solver iteration(s):",
+        defaults.solver_iterations
+    );
+    println!(
+        "  standing: {up:7.2} µs/step   MuJoCo {mj_up:6.2}   ratio {:.2}   (height {h_up:.3} m)",
+        up / mj_up
+    );
+    println!(
+        "  lying:    {inv:7.2} µs/step   MuJoCo {mj_inv:6.2}   ratio {:.2}   (height {h_inv:.3} m)",
+        inv / mj_inv
+    );
+
+    println!("levers (standing / lying µs per step, ratio to MuJoCo standing):");
+    for (name, p) in [
+        (
+            "solver_iterations=2",
+            PhysicsParams {
+                solver_iterations: 2,
+                ..defaults.clone()
+            },
+        ),
+        (
+            "solver_iterations=4 (rapier default)",
+            PhysicsParams {
+                solver_iterations: 4,
+                ..defaults.clone()
+            },
+        ),
+        (
+            "prediction_distance=0.02 (rapier default)",
+            PhysicsParams {
+                prediction_distance: 0.02,
+                ..defaults.clone()
+            },
+        ),
+        (
+            "pgs_iterations=2",
+            PhysicsParams {
+                pgs_iterations: 2,
+                ..defaults.clone()
+            },
+        ),
+    ] {
+        let (a, _) = step_us(&robot, &p, false, steps / 2);
+        let (b, _) = step_us(&robot, &p, true, steps / 2);
+        println!(
+            "  {name:42} {a:7.2} / {b:7.2}   ratio {:.2} / {:.2}",
+            a / mj_up,
+            b / mj_inv
+        );
+    }
+
+    println!("policy steps/s (decimation 4, random drops, all cores):");
+    for n in [64usize, 256, 1024] {
+        let before = rss_bytes();
+        let sps = policy_steps_per_s(&robot, n, (20_000 / n).max(10))?;
+        let per_env = rss_bytes().saturating_sub(before) as f64 / n as f64 / (1024.0 * 1024.0);
+        println!("  N = {n:5}: {sps:9.0} policy steps/s   ≈ {:.0} µs/physics step/core   RSS/env ≈ {per_env:.2} MiB",
+            1e6 / (sps * 4.0) * rayon::current_num_threads() as f64);
+    }
+    Ok(())
+}

@@ -1,0 +1,130 @@
+//! `sim drop`: drops the robot from a chosen posture and writes an animated GIF of what happens.
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use sim::render::{overlay_text, render, Camera, GifWriter, TextStyle};
+use sim::scene::scene_of;
+use sim::{
+    BodyParams, PhysicsParams, Pose, Robot, Rotation, Terrain, TerrainConfig, Vector, World,
+};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+#[derive(Parser)]
+#[command(about = "The ARS quadruped in rapier: drop it and watch")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Drop the robot with the PD servos holding a posture, and write a GIF.
+    Drop {
+        /// Robot TOML (the URDF is named inside it).
+        #[arg(long, default_value_os_t = Robot::shipped_dir().join("aidin8.toml"))]
+        robot: PathBuf,
+        /// Initial roll (degrees): 180 drops it upside down.
+        #[arg(long, default_value_t = 150.0)]
+        roll: f32,
+        #[arg(long, default_value_t = 20.0)]
+        pitch: f32,
+        /// Base height above the terrain at release (m).
+        #[arg(long, default_value_t = 1.0)]
+        height: f32,
+        /// Posture the PD servos hold: standing or sitting.
+        #[arg(long, default_value = "standing")]
+        posture: String,
+        /// Stairs rise (m); 0 is flat ground.
+        #[arg(long, default_value_t = 0.0)]
+        stairs: f32,
+        #[arg(long, default_value_t = 3.0)]
+        seconds: f32,
+        #[arg(long, default_value = "drop.gif")]
+        out: PathBuf,
+    },
+}
+
+fn main() -> Result<()> {
+    let Command::Drop {
+        robot,
+        roll,
+        pitch,
+        height,
+        posture,
+        stairs,
+        seconds,
+        out,
+    } = Cli::parse().command;
+    let robot = Arc::new(Robot::load(&robot)?);
+    if !(height.is_finite() && (0.0..=5.0).contains(&height)) {
+        bail!("--height must be in [0, 5] m, got {height}");
+    }
+    if !(seconds.is_finite() && seconds > 0.0 && seconds <= 60.0) {
+        bail!("--seconds must be in (0, 60], got {seconds}");
+    }
+    if !(roll.is_finite() && pitch.is_finite()) {
+        bail!("--roll and --pitch must be finite");
+    }
+    let q = match posture.as_str() {
+        "standing" => *robot.standing(),
+        "sitting" => *robot.sitting(),
+        other => bail!("--posture must be standing or sitting, got {other:?}"),
+    };
+    let terrain_cfg = if stairs > 0.0 {
+        TerrainConfig::Stairs {
+            rise: stairs,
+            tread: 0.3,
+        }
+    } else {
+        TerrainConfig::Flat
+    };
+    terrain_cfg.validate().map_err(anyhow::Error::msg)?;
+    let terrain = Terrain::new(&terrain_cfg, 1);
+    let rot = Rotation::from_rotation_x(roll.to_radians())
+        * Rotation::from_rotation_y(pitch.to_radians());
+    let pose = Pose::from_parts(
+        Vector::new(0.0, 0.0, terrain.height_at(0.0, 0.0) + height),
+        rot,
+    );
+    let mut world = World::new(
+        robot,
+        terrain,
+        &PhysicsParams::default(),
+        BodyParams::default(),
+        pose,
+        &q,
+    );
+
+    let (w, h, fps) = (320, 240, 25.0);
+    let mut gif = GifWriter::create(&out, w, h, fps)
+        .with_context(|| format!("creating {}", out.display()))?;
+    let steps_per_frame = (1.0 / (fps * world.dt())).round() as usize;
+    let frames = (seconds * fps).round() as usize;
+    for frame in 0..frames {
+        let s = world.state();
+        let target = nalgebra::Point3::new(s.base_pos[0], s.base_pos[1], 0.3);
+        let cam = Camera::following(target, 2.6, -60.0 + frame as f32 * 0.4, 18.0, w, h);
+        let mut img = render(&scene_of(&world), &cam);
+        let caption = format!(
+            "t={:.2}s  h={:.2}m  self-contacts={}",
+            s.time, s.height, s.self_contacts
+        );
+        overlay_text(&mut img, 6, 6, &caption, &TextStyle::default());
+        gif.push(&img)?;
+        for _ in 0..steps_per_frame {
+            if let Err(f) = world.step() {
+                bail!("physics fault {f:?} at t={:.3}s", world.time());
+            }
+        }
+    }
+    gif.finish()?;
+    let s = world.state();
+    println!(
+        "wrote {} ({frames} frames); final base height {:.3} m, upright {}",
+        out.display(),
+        s.height,
+        s.is_upright(0.5)
+    );
+    Ok(())
+}
