@@ -30,5 +30,5 @@ pub use rapier3d::math::{Pose, Rotation, Vector};
 pub use robot::{Robot, NUM_JOINTS, NUM_LEGS};
 pub use state::RobotState;
 pub use terrain::{Terrain, TerrainConfig};
-pub use vec_env::{StepBuffers, VecEnv};
+pub use vec_env::{Buffers, StepBuffers, VecEnv};
 pub use world::{BodyParams, Fault, PhysicsParams, World};

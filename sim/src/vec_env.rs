@@ -23,6 +23,35 @@ pub struct StepBuffers<'a> {
     pub terminal_obs: &'a mut [f32],
 }
 
+/// Owned buffers for a batch of `n` environments, for callers that do not keep their own.
+#[derive(Clone, Debug)]
+pub struct Buffers {
+    pub obs: Vec<f32>,
+    pub rewards: Vec<f32>,
+    pub dones: Vec<bool>,
+    pub terminal_obs: Vec<f32>,
+}
+
+impl Buffers {
+    pub fn new(n: usize) -> Self {
+        Self {
+            obs: vec![0.0; n * OBS_DIM],
+            rewards: vec![0.0; n],
+            dones: vec![false; n],
+            terminal_obs: vec![0.0; n * OBS_DIM],
+        }
+    }
+
+    pub fn step_buffers(&mut self) -> StepBuffers<'_> {
+        StepBuffers {
+            obs: &mut self.obs,
+            rewards: &mut self.rewards,
+            dones: &mut self.dones,
+            terminal_obs: &mut self.terminal_obs,
+        }
+    }
+}
+
 pub struct VecEnv {
     envs: Vec<Env>,
     pool: rayon::ThreadPool,

@@ -1,6 +1,6 @@
 //! The batched stepper: determinism, buffers, resets.
 
-use sim::{EnvConfig, Robot, StepBuffers, VecEnv, ACTION_DIM, OBS_DIM};
+use sim::{Buffers, EnvConfig, Robot, VecEnv, ACTION_DIM, OBS_DIM};
 use std::sync::Arc;
 
 fn run(threads: usize, seed: u64, steps: usize) -> (Vec<f32>, Vec<f32>, u64) {
@@ -11,10 +11,7 @@ fn run(threads: usize, seed: u64, steps: usize) -> (Vec<f32>, Vec<f32>, u64) {
     };
     let n = 6;
     let mut v = VecEnv::new(robot, cfg, n, seed, threads).unwrap();
-    let mut obs = vec![0.0; n * OBS_DIM];
-    let mut term = vec![0.0; n * OBS_DIM];
-    let mut rew = vec![0.0; n];
-    let mut dones = vec![false; n];
+    let mut b = Buffers::new(n);
     let mut trace = Vec::new();
     let mut heights = Vec::new();
     for k in 0..steps {
@@ -22,22 +19,13 @@ fn run(threads: usize, seed: u64, steps: usize) -> (Vec<f32>, Vec<f32>, u64) {
         let actions: Vec<f32> = (0..n * ACTION_DIM)
             .map(|i| ((i * 7 + k * 3) % 11) as f32 - 5.0)
             .collect();
-        v.step(
-            &actions,
-            StepBuffers {
-                obs: &mut obs,
-                rewards: &mut rew,
-                dones: &mut dones,
-                terminal_obs: &mut term,
-            },
-            |env, _| env.state().height,
-        );
+        v.step(&actions, b.step_buffers(), |env, _| env.state().height);
         assert!(
-            obs.iter().chain(&rew).all(|x| x.is_finite()),
+            b.obs.iter().chain(&b.rewards).all(|x| x.is_finite()),
             "no NaN ever leaves the stepper"
         );
-        trace.extend_from_slice(&obs);
-        heights.extend_from_slice(&rew);
+        trace.extend_from_slice(&b.obs);
+        heights.extend_from_slice(&b.rewards);
     }
     (trace, heights, v.faults())
 }
@@ -60,26 +48,16 @@ fn episodes_end_on_time_and_reset() {
     };
     let n = 2;
     let mut v = VecEnv::new(robot, cfg, n, 1, 1).unwrap();
-    let (mut obs, mut term) = (vec![0.0; n * OBS_DIM], vec![0.0; n * OBS_DIM]);
-    let (mut rew, mut dones) = (vec![0.0; n], vec![false; n]);
+    let mut b = Buffers::new(n);
     let actions = vec![0.0; n * ACTION_DIM];
     let mut done_at = Vec::new();
     for k in 0..25 {
-        v.step(
-            &actions,
-            StepBuffers {
-                obs: &mut obs,
-                rewards: &mut rew,
-                dones: &mut dones,
-                terminal_obs: &mut term,
-            },
-            |_, _| 1.0,
-        );
-        if dones[0] {
+        v.step(&actions, b.step_buffers(), |_, _| 1.0);
+        if b.dones[0] {
             done_at.push(k);
             assert_ne!(
-                &term[..OBS_DIM],
-                &obs[..OBS_DIM],
+                &b.terminal_obs[..OBS_DIM],
+                &b.obs[..OBS_DIM],
                 "the terminal observation is the pre-reset one"
             );
         }

@@ -5,8 +5,8 @@
 
 use anyhow::{Context, Result};
 use sim::{
-    BodyParams, EnvConfig, PhysicsParams, Pose, Robot, Rotation, StepBuffers, Terrain, VecEnv,
-    Vector, World, ACTION_DIM, OBS_DIM,
+    BodyParams, Buffers, EnvConfig, PhysicsParams, Pose, Robot, Rotation, Terrain, VecEnv, Vector,
+    World, ACTION_DIM,
 };
 use std::process::Command;
 use std::sync::Arc;
@@ -47,25 +47,13 @@ fn step_us(
 
 fn policy_steps_per_s(robot: &Arc<Robot>, n: usize, iters: usize) -> Result<f64> {
     let mut v = VecEnv::new(robot.clone(), EnvConfig::default(), n, 7, 0)?;
-    let mut obs = vec![0.0; n * OBS_DIM];
-    let mut term = vec![0.0; n * OBS_DIM];
-    let mut rew = vec![0.0; n];
-    let mut dones = vec![false; n];
+    let mut b = Buffers::new(n);
     let actions: Vec<f32> = (0..n * ACTION_DIM)
         .map(|i| ((i * 37) % 11) as f32 * 0.4 - 2.0)
         .collect();
     let mut run = |k: usize| {
         for _ in 0..k {
-            v.step(
-                &actions,
-                StepBuffers {
-                    obs: &mut obs,
-                    rewards: &mut rew,
-                    dones: &mut dones,
-                    terminal_obs: &mut term,
-                },
-                |e, _| e.state().height,
-            );
+            v.step(&actions, b.step_buffers(), |e, _| e.state().height);
         }
     };
     run(5);
