@@ -21,6 +21,9 @@ pub struct StepBuffers<'a> {
     pub dones: &'a mut [bool],
     /// num_envs × OBS_DIM: for rows with `dones`, the last observation before the reset.
     pub terminal_obs: &'a mut [f32],
+    /// num_envs × E values the reward function writes for its own bookkeeping (reward terms, success flags); E may
+    /// be 0. Zeroed for faulted rows.
+    pub extras: &'a mut [f32],
 }
 
 /// Owned buffers for a batch of `n` environments, for callers that do not keep their own.
@@ -30,15 +33,18 @@ pub struct Buffers {
     pub rewards: Vec<f32>,
     pub dones: Vec<bool>,
     pub terminal_obs: Vec<f32>,
+    pub extras: Vec<f32>,
 }
 
 impl Buffers {
-    pub fn new(n: usize) -> Self {
+    /// Buffers for `n` environments with `extras_per_env` bookkeeping values each.
+    pub fn new(n: usize, extras_per_env: usize) -> Self {
         Self {
             obs: vec![0.0; n * OBS_DIM],
             rewards: vec![0.0; n],
             dones: vec![false; n],
             terminal_obs: vec![0.0; n * OBS_DIM],
+            extras: vec![0.0; n * extras_per_env],
         }
     }
 
@@ -48,6 +54,7 @@ impl Buffers {
             rewards: &mut self.rewards,
             dones: &mut self.dones,
             terminal_obs: &mut self.terminal_obs,
+            extras: &mut self.extras,
         }
     }
 }
@@ -128,15 +135,28 @@ impl VecEnv {
     }
 
     /// Steps every environment with its action; `reward` scores each environment's new state (before any reset)
-    /// from the action it took, in parallel.
+    /// from the action it took, in parallel, and may fill that environment's row of `extras`.
     pub fn step<R>(&mut self, actions: &[f32], out: StepBuffers<'_>, reward: R)
     where
-        R: Fn(&Env, &[f32; ACTION_DIM]) -> f32 + Sync,
+        R: Fn(&Env, &[f32; ACTION_DIM], &mut [f32]) -> f32 + Sync,
     {
         let n = self.envs.len();
         assert_eq!(actions.len(), n * ACTION_DIM, "action buffer size");
         assert!(out.obs.len() == n * OBS_DIM && out.terminal_obs.len() == n * OBS_DIM);
         assert!(out.rewards.len() == n && out.dones.len() == n);
+        assert_eq!(
+            out.extras.len() % n,
+            0,
+            "extras must have the same width for every environment"
+        );
+        let e = out.extras.len() / n;
+        // par_chunks_mut panics on a zero chunk size; a one-element scratch row stands in when E = 0.
+        let mut no_extras = vec![0.0; n];
+        let (extras, e) = if e == 0 {
+            (&mut no_extras[..], 1)
+        } else {
+            (out.extras, e)
+        };
         let faults = &self.faults;
         self.pool.install(|| {
             self.envs
@@ -146,7 +166,8 @@ impl VecEnv {
                 .zip(out.terminal_obs.par_chunks_exact_mut(OBS_DIM))
                 .zip(out.rewards.par_iter_mut())
                 .zip(out.dones.par_iter_mut())
-                .for_each(|(((((env, a), o), t), r), d)| {
+                .zip(extras.par_chunks_mut(e))
+                .for_each(|((((((env, a), o), t), r), d), x)| {
                     let a: &[f32; ACTION_DIM] = a.try_into().expect("chunk of ACTION_DIM");
                     let o: &mut [f32; OBS_DIM] = o.try_into().expect("chunk of OBS_DIM");
                     let outcome = env.step(a);
@@ -157,8 +178,9 @@ impl VecEnv {
                         env.reset();
                         *r = 0.0;
                         *d = true;
+                        x.fill(0.0);
                     } else {
-                        *r = reward(env, a);
+                        *r = reward(env, a, x);
                         *d = outcome.time_out;
                         if outcome.time_out {
                             env.observe(t.try_into().expect("chunk of OBS_DIM"));

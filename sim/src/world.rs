@@ -308,6 +308,11 @@ impl World {
         let act = self.robot.actuators();
         for j in 0..NUM_JOINTS {
             self.tau[j] = act.torque(self.q_des[j], q[j], qd[j]);
+            if !self.tau[j].is_finite() {
+                // A non-finite target must never reach the physics.
+                self.tau = [0.0; NUM_JOINTS];
+                return Err(Fault::NonFinite);
+            }
         }
         for &h in &self.bodies {
             if let Some(rb) = self.pw.bodies.get_mut(h) {

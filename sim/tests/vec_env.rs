@@ -11,7 +11,7 @@ fn run(threads: usize, seed: u64, steps: usize) -> (Vec<f32>, Vec<f32>, u64) {
     };
     let n = 6;
     let mut v = VecEnv::new(robot, cfg, n, seed, threads).unwrap();
-    let mut b = Buffers::new(n);
+    let mut b = Buffers::new(n, 0);
     let mut trace = Vec::new();
     let mut heights = Vec::new();
     for k in 0..steps {
@@ -19,7 +19,7 @@ fn run(threads: usize, seed: u64, steps: usize) -> (Vec<f32>, Vec<f32>, u64) {
         let actions: Vec<f32> = (0..n * ACTION_DIM)
             .map(|i| ((i * 7 + k * 3) % 11) as f32 - 5.0)
             .collect();
-        v.step(&actions, b.step_buffers(), |env, _| env.state().height);
+        v.step(&actions, b.step_buffers(), |env, _, _| env.state().height);
         assert!(
             b.obs.iter().chain(&b.rewards).all(|x| x.is_finite()),
             "no NaN ever leaves the stepper"
@@ -48,11 +48,11 @@ fn episodes_end_on_time_and_reset() {
     };
     let n = 2;
     let mut v = VecEnv::new(robot, cfg, n, 1, 1).unwrap();
-    let mut b = Buffers::new(n);
+    let mut b = Buffers::new(n, 0);
     let actions = vec![0.0; n * ACTION_DIM];
     let mut done_at = Vec::new();
     for k in 0..25 {
-        v.step(&actions, b.step_buffers(), |_, _| 1.0);
+        v.step(&actions, b.step_buffers(), |_, _, _| 1.0);
         if b.dones[0] {
             done_at.push(k);
             assert_ne!(
@@ -79,4 +79,45 @@ fn bad_configurations_are_refused() {
     };
     assert!(VecEnv::new(robot.clone(), bad, 2, 0, 1).is_err());
     assert!(VecEnv::new(robot, EnvConfig::default(), 0, 0, 1).is_err());
+}
+
+#[test]
+fn a_blown_up_environment_is_reset_and_counted() {
+    let robot = Arc::new(Robot::aidin8().unwrap());
+    let n = 3;
+    let mut v = VecEnv::new(robot, EnvConfig::default(), n, 9, 1).unwrap();
+    let mut b = Buffers::new(n, 0);
+    let actions = vec![0.0; n * ACTION_DIM];
+    // An absurd force on env 1 makes its physics diverge.
+    v.envs_mut()[1]
+        .world_mut()
+        .kick([1e30, 0.0, 1e30], [0.3, 0.1, 0.0], 0.1);
+    v.step(&actions, b.step_buffers(), |_, _, _| 1.0);
+    assert_eq!(v.faults(), 1);
+    assert_eq!(b.dones, vec![false, true, false]);
+    assert_eq!(b.rewards[1], 0.0);
+    assert!(b.obs.iter().chain(&b.terminal_obs).all(|x| x.is_finite()));
+    // The environment carries on after its reset.
+    v.step(&actions, b.step_buffers(), |_, _, _| 1.0);
+    assert_eq!(v.faults(), 1);
+    assert_eq!(v.envs()[1].step_in_episode(), 1);
+}
+
+#[test]
+fn a_non_finite_target_is_a_fault_not_a_torque() {
+    let robot = Arc::new(Robot::aidin8().unwrap());
+    let q = *robot.standing();
+    let mut w = sim::World::new(
+        robot,
+        sim::Terrain::Flat,
+        &sim::PhysicsParams::default(),
+        sim::BodyParams::default(),
+        sim::Pose::from_translation(sim::Vector::new(0.0, 0.0, 1.0)),
+        &q,
+    );
+    let mut t = q;
+    t[4] = f32::NAN;
+    w.set_targets(&t);
+    assert_eq!(w.step(), Err(sim::Fault::NonFinite));
+    assert!(w.torques().iter().all(|t| *t == 0.0));
 }

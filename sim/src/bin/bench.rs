@@ -47,13 +47,13 @@ fn step_us(
 
 fn policy_steps_per_s(robot: &Arc<Robot>, n: usize, iters: usize) -> Result<f64> {
     let mut v = VecEnv::new(robot.clone(), EnvConfig::default(), n, 7, 0)?;
-    let mut b = Buffers::new(n);
+    let mut b = Buffers::new(n, 0);
     let actions: Vec<f32> = (0..n * ACTION_DIM)
         .map(|i| ((i * 37) % 11) as f32 * 0.4 - 2.0)
         .collect();
     let mut run = |k: usize| {
         for _ in 0..k {
-            v.step(&actions, b.step_buffers(), |e, _| e.state().height);
+            v.step(&actions, b.step_buffers(), |e, _, _| e.state().height);
         }
     };
     run(5);
@@ -165,6 +165,22 @@ fn main() -> Result<()> {
             b / mj_inv
         );
     }
+
+    // Resets rebuild the world from the robot template; worth it only while that stays small against an episode.
+    let cfg = EnvConfig::default();
+    let mut env = sim::Env::new(robot.clone(), Arc::new(cfg.clone()), 3);
+    let resets = 200;
+    let t = Instant::now();
+    for _ in 0..resets {
+        env.reset();
+    }
+    let reset_us = t.elapsed().as_secs_f64() * 1e6 / resets as f64;
+    let episode_us = up * (cfg.episode_steps() * cfg.decimation) as f64;
+    println!(
+        "reset (full rebuild, incl. self-penetration check): {reset_us:.0} µs = {:.2} % of a {} s episode",
+        100.0 * reset_us / episode_us,
+        cfg.episode_length
+    );
 
     println!("policy steps/s (decimation 4, random drops, all cores):");
     for n in [64usize, 256, 1024] {
