@@ -1,2 +1,49 @@
-//! PPO in burn, the reward terms, the two-phase ARS pipeline, baselines, evaluation and reports; exports policies
-//! in the agent's format and pushes them to agents. Filled by the trainer issue.
+//! PPO in burn, rewards, the two-phase ARS pipeline, evaluation and reports; exports policies to
+//! the agent format.
+//!
+//! The robot side: [`task`] (paper tasks as TOML), [`reward`] (Table 1, one function per term), [`robot_env`]
+//! (the sim as a PPO environment), [`preset`] (`cpu`, `paper`, `tiny`), [`train`] (the loop behind `trainer train`),
+//! [`eval`] (success rate and smoothness in the agent's runtime) and [`policy_io`] (export to the agent format).
+//!
+//! The learning core: [`ppo::Ppo`] (rsl_rl semantics, paper Table 3) over any
+//! [`vec_env::VecEnv`], with Gaussian and categorical action heads, observation normalisation,
+//! checkpoints that resume training, and an export of the actor as plain data.
+
+pub mod actor_critic;
+pub mod adaptive_lr;
+pub mod allocator;
+pub mod arm_choice;
+pub mod backend;
+pub mod categorical;
+pub mod checkpoint;
+pub mod config;
+pub mod distribution;
+mod elu_kernels;
+pub mod eval;
+pub mod export;
+mod flex_gemm;
+pub mod fused_linear;
+pub mod gae;
+pub mod gaussian;
+pub mod grad_clip;
+pub mod loss;
+pub mod normalizer;
+pub mod point_mass;
+pub mod policy_io;
+pub mod ppo;
+pub mod preset;
+pub mod reward;
+pub mod robot_env;
+pub mod rollout;
+pub mod storage;
+pub mod task;
+pub mod train;
+pub mod update;
+pub mod vec_env;
+
+pub use config::{Activation, DistributionKind, LrSchedule, PpoConfig};
+pub use export::ExportedMlp;
+pub use ppo::{Ppo, PpoError};
+pub use rollout::CollectStats;
+pub use update::UpdateStats;
+pub use vec_env::VecEnv;

@@ -1,0 +1,185 @@
+//! `trainer`: train a skill with PPO, evaluate a policy in the agent's runtime, export a checkpoint as a policy file.
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use sim::{InitKind, Robot, TerrainConfig};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use trainer::eval::{evaluate, EvalConfig};
+use trainer::policy_io::robot_spec;
+use trainer::train::{export, train, TrainArgs};
+
+#[derive(Parser)]
+#[command(about = "PPO training, evaluation and export for the ARS fall-recovery controller")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Init {
+    Drop,
+    Upright,
+    Standing,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train a skill; resumable, Ctrl-C writes a checkpoint and exits.
+    Train {
+        /// standup, selfright, or a task TOML.
+        #[arg(long)]
+        task: String,
+        /// cpu, paper, tiny, or a preset TOML.
+        #[arg(long, default_value = "cpu")]
+        preset: String,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+        /// Continue the run in OUT from its checkpoint.
+        #[arg(long)]
+        resume: bool,
+        /// Override the preset's iteration count.
+        #[arg(long)]
+        iterations: Option<u64>,
+        /// Episodes of the evaluation at the end (0: none).
+        #[arg(long, default_value_t = 200)]
+        eval_episodes: usize,
+        #[arg(long, default_value_os_t = Robot::shipped_dir().join("aidin8.toml"))]
+        robot: PathBuf,
+    },
+    /// Write the policy file of a run's checkpoint.
+    Export {
+        /// The run directory (holding `checkpoint/`).
+        run: PathBuf,
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long, default_value_os_t = Robot::shipped_dir().join("aidin8.toml"))]
+        robot: PathBuf,
+    },
+    /// Evaluate a policy file: success rate, time to recover, smoothness.
+    Eval {
+        #[arg(long)]
+        policy: PathBuf,
+        #[arg(long, default_value_t = 200)]
+        episodes: usize,
+        #[arg(long, value_enum, default_value_t = Init::Drop)]
+        init: Init,
+        /// Stairs rise (m); 0 is flat ground.
+        #[arg(long, default_value_t = 0.0)]
+        stairs: f32,
+        /// Also write the report as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        #[arg(long, default_value_os_t = Robot::shipped_dir().join("aidin8.toml"))]
+        robot: PathBuf,
+    },
+}
+
+fn main() -> Result<()> {
+    match Cli::parse().command {
+        Command::Train {
+            task,
+            preset,
+            seed,
+            out,
+            resume,
+            iterations,
+            eval_episodes,
+            robot,
+        } => {
+            let stop = Arc::new(AtomicBool::new(false));
+            let flag = stop.clone();
+            ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+                .context("installing the Ctrl-C handler")?;
+            let args = TrainArgs {
+                task,
+                preset,
+                seed,
+                out,
+                resume,
+                iterations,
+                robot: Arc::new(Robot::load(&robot)?),
+                eval_episodes,
+            };
+            let bar = ProgressBar::new(0);
+            bar.set_style(
+                ProgressStyle::with_template("{bar:30} {pos}/{len} it  {msg}  ETA {eta}")
+                    .context("progress template")?,
+            );
+            let summary = train(&args, &stop, |p| {
+                bar.set_length(p.total);
+                bar.set_position(p.iteration);
+                let up = p
+                    .up_rate
+                    .map_or("-".into(), |u| format!("{:.0} %", 100.0 * u));
+                bar.set_message(format!(
+                    "{:.0} samples/s  reward/step {:.3}  up at episode end {up}",
+                    p.samples_per_s, p.mean_reward
+                ));
+            })?;
+            bar.finish();
+            if summary.stopped_early {
+                println!(
+                    "stopped at iteration {}; checkpoint in {}",
+                    summary.iterations,
+                    args.out.join("checkpoint").display()
+                );
+            } else if let Some(e) = &summary.eval {
+                print!("{}", e.table());
+            }
+            Ok(())
+        }
+        Command::Export { run, out, robot } => {
+            let robot = Robot::load(&robot)?;
+            let out = out.unwrap_or_else(|| run.join("policy.arspol"));
+            export(&run, &out, &robot, None)?;
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+        Command::Eval {
+            policy,
+            episodes,
+            init,
+            stairs,
+            json,
+            robot,
+        } => {
+            if episodes == 0 {
+                bail!("--episodes must be at least 1");
+            }
+            let robot = Arc::new(Robot::load(&robot)?);
+            let file = agent::policy::PolicyFile::load(&policy, &robot_spec(&robot))
+                .with_context(|| format!("loading {}", policy.display()))?;
+            let terrain = if stairs > 0.0 {
+                TerrainConfig::Stairs {
+                    rise: stairs,
+                    tread: 0.3,
+                }
+            } else {
+                TerrainConfig::Flat
+            };
+            terrain.validate().map_err(anyhow::Error::msg)?;
+            let cfg = EvalConfig {
+                episodes,
+                init: match init {
+                    Init::Drop => InitKind::RandomDrop,
+                    Init::Upright => InitKind::UprightDrop,
+                    Init::Standing => InitKind::Standing,
+                },
+                terrain,
+                ..Default::default()
+            };
+            let report = evaluate(file.controller(), robot, &cfg);
+            print!("{}", report.table());
+            if let Some(path) = json {
+                std::fs::write(&path, serde_json::to_string_pretty(&report)?)
+                    .with_context(|| format!("writing {}", path.display()))?;
+            }
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,334 @@
+//! Evaluation of a policy in the agent's own runtime (`agent::policy::Controller`): success rate (base above the
+//! success height within 5 s of the start, held for 0.5 s), time to recover, and the smoothness measures of the
+//! paper's Table 4 — σ of the action rate a_t − a_{t−1} and of the joint acceleration, overall and per joint.
+
+use agent::policy::Controller;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use sim::{
+    Env, EnvConfig, InitConfig, InitKind, ObsNoise, Randomization, Robot, TerrainConfig,
+    ACTION_DIM, NUM_JOINTS, OBS_DIM,
+};
+use std::sync::Arc;
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EvalConfig {
+    pub episodes: usize,
+    pub init: InitKind,
+    /// Window in which the robot must recover (s): 5 in the paper.
+    pub window: f32,
+    /// How long the height must stay above the success height to count (s).
+    pub hold: f32,
+    pub terrain: TerrainConfig,
+    pub seed: u64,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        Self {
+            episodes: 200,
+            init: InitKind::RandomDrop,
+            window: 5.0,
+            hold: 0.5,
+            terrain: TerrainConfig::Flat,
+            seed: 1_000_000,
+        }
+    }
+}
+
+/// Mean, median and 90th percentile of a sample.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Summary {
+    pub n: usize,
+    pub mean: f64,
+    pub p50: f64,
+    pub p90: f64,
+}
+
+impl Summary {
+    fn of(mut v: Vec<f64>) -> Self {
+        if v.is_empty() {
+            return Self::default();
+        }
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+        Self {
+            n: v.len(),
+            mean: v.iter().sum::<f64>() / v.len() as f64,
+            p50: at(0.5),
+            p90: at(0.9),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EvalReport {
+    pub config: EvalConfig,
+    pub successes: usize,
+    pub success_rate: f64,
+    pub time_to_recover_s: Summary,
+    pub sigma_action_rate: f64,
+    pub sigma_joint_acceleration: f64,
+    pub sigma_action_rate_per_joint: [f64; NUM_JOINTS],
+    pub sigma_joint_acceleration_per_joint: [f64; NUM_JOINTS],
+}
+
+/// Running first and second moments, per joint.
+#[derive(Clone, Copy, Default)]
+struct Moments {
+    n: [f64; NUM_JOINTS],
+    sum: [f64; NUM_JOINTS],
+    sq: [f64; NUM_JOINTS],
+}
+
+impl Moments {
+    fn add(&mut self, v: &[f32; NUM_JOINTS]) {
+        for (j, &x) in v.iter().enumerate() {
+            let x = x as f64;
+            self.n[j] += 1.0;
+            self.sum[j] += x;
+            self.sq[j] += x * x;
+        }
+    }
+
+    fn merge(mut self, o: Self) -> Self {
+        for j in 0..NUM_JOINTS {
+            self.n[j] += o.n[j];
+            self.sum[j] += o.sum[j];
+            self.sq[j] += o.sq[j];
+        }
+        self
+    }
+
+    fn sigma(n: f64, sum: f64, sq: f64) -> f64 {
+        if n < 2.0 {
+            return 0.0;
+        }
+        let mean = sum / n;
+        ((sq / n - mean * mean).max(0.0) * n / (n - 1.0)).sqrt()
+    }
+
+    fn per_joint(&self) -> [f64; NUM_JOINTS] {
+        std::array::from_fn(|j| Self::sigma(self.n[j], self.sum[j], self.sq[j]))
+    }
+
+    fn overall(&self) -> f64 {
+        Self::sigma(
+            self.n.iter().sum(),
+            self.sum.iter().sum(),
+            self.sq.iter().sum(),
+        )
+    }
+}
+
+struct Episode {
+    recovered_at: Option<f32>,
+    action_rate: Moments,
+    qdd: Moments,
+}
+
+fn run_episode(
+    controller: &Controller,
+    robot: &Arc<Robot>,
+    env_cfg: &Arc<EnvConfig>,
+    cfg: &EvalConfig,
+    i: usize,
+) -> Episode {
+    let mut env = Env::new(
+        robot.clone(),
+        env_cfg.clone(),
+        cfg.seed.wrapping_add(i as u64),
+    );
+    let mut scratch = controller.scratch();
+    let mut obs = [0.0; OBS_DIM];
+    let mut action = [0.0; ACTION_DIM];
+    let mut prev = [0.0; ACTION_DIM];
+    let dt = env_cfg.policy_dt();
+    let steps = ((cfg.window + cfg.hold) / dt).round() as usize;
+    let hold_steps = (cfg.hold / dt).round().max(1.0) as usize;
+    let h = robot.success_height();
+    let (mut above_since, mut recovered_at) = (None, None);
+    let (mut action_rate, mut qdd) = (Moments::default(), Moments::default());
+    for k in 0..steps {
+        env.observe(&mut obs);
+        controller.act(&obs, &mut scratch, &mut action);
+        let a = sim::action::clip_action(&action);
+        if k > 0 {
+            action_rate.add(&std::array::from_fn(|j| a[j] - prev[j]));
+        }
+        prev = a;
+        if env.step(&a).fault.is_some() {
+            break;
+        }
+        qdd.add(&env.state().qdd);
+        if env.state().height > h {
+            let since = *above_since.get_or_insert(k);
+            if recovered_at.is_none()
+                && k + 1 - since >= hold_steps
+                && since as f32 * dt <= cfg.window
+            {
+                recovered_at = Some(since as f32 * dt);
+            }
+        } else {
+            above_since = None;
+        }
+    }
+    Episode {
+        recovered_at,
+        action_rate,
+        qdd,
+    }
+}
+
+/// Runs `cfg.episodes` episodes in parallel (each its own seed, no randomisation or pushes, sensor noise on).
+pub fn evaluate(controller: &Controller, robot: Arc<Robot>, cfg: &EvalConfig) -> EvalReport {
+    let mix = match cfg.init {
+        InitKind::RandomDrop => (1.0, 0.0, 0.0),
+        InitKind::UprightDrop => (0.0, 1.0, 0.0),
+        InitKind::Standing => (0.0, 0.0, 1.0),
+    };
+    let env_cfg = Arc::new(EnvConfig {
+        episode_length: cfg.window + cfg.hold + 1.0,
+        terrain: cfg.terrain.clone(),
+        init: InitConfig {
+            p_random_drop: mix.0,
+            p_upright_drop: mix.1,
+            p_standing: mix.2,
+            ..Default::default()
+        },
+        randomization: Randomization::none(),
+        noise: ObsNoise::default(),
+        ..Default::default()
+    });
+    let episodes: Vec<Episode> = (0..cfg.episodes)
+        .into_par_iter()
+        .map(|i| run_episode(controller, &robot, &env_cfg, cfg, i))
+        .collect();
+    let times: Vec<f64> = episodes
+        .iter()
+        .filter_map(|e| e.recovered_at.map(f64::from))
+        .collect();
+    let successes = times.len();
+    let (ar, qdd) = episodes
+        .iter()
+        .fold((Moments::default(), Moments::default()), |(a, q), e| {
+            (a.merge(e.action_rate), q.merge(e.qdd))
+        });
+    EvalReport {
+        config: cfg.clone(),
+        successes,
+        success_rate: successes as f64 / cfg.episodes.max(1) as f64,
+        time_to_recover_s: Summary::of(times),
+        sigma_action_rate: ar.overall(),
+        sigma_joint_acceleration: qdd.overall(),
+        sigma_action_rate_per_joint: ar.per_joint(),
+        sigma_joint_acceleration_per_joint: qdd.per_joint(),
+    }
+}
+
+impl EvalReport {
+    /// A readable table.
+    pub fn table(&self) -> String {
+        let t = &self.time_to_recover_s;
+        format!(
+            "episodes             {}\n\
+             init                 {:?}\n\
+             success (>{:.2} s hold within {:.1} s)  {}/{} = {:.1} %\n\
+             time to recover (s)  mean {:.2}  p50 {:.2}  p90 {:.2}\n\
+             σ action rate        {:.4}\n\
+             σ joint accel        {:.2} rad/s²\n",
+            self.config.episodes,
+            self.config.init,
+            self.config.hold,
+            self.config.window,
+            self.successes,
+            self.config.episodes,
+            100.0 * self.success_rate,
+            t.mean,
+            t.p50,
+            t.p90,
+            self.sigma_action_rate,
+            self.sigma_joint_acceleration
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agent::policy::{Activation, Layer, Mlp};
+    use sim::observation::layout;
+
+    /// A linear policy whose action puts the PD target on the standing posture: a = 10·(q_stand − q).
+    fn stand_controller(robot: &Robot) -> Controller {
+        let mut w = vec![0.0; ACTION_DIM * OBS_DIM];
+        let mut b = vec![0.0; ACTION_DIM];
+        for j in 0..ACTION_DIM {
+            w[j * OBS_DIM + layout::Q + j] = -10.0;
+            b[j] = 10.0 * robot.standing()[j];
+        }
+        let mlp = Mlp::new(
+            "stand",
+            vec![OBS_DIM, ACTION_DIM],
+            Activation::Elu,
+            None,
+            vec![Layer {
+                weights: w,
+                bias: b,
+            }],
+        )
+        .unwrap();
+        Controller::single(mlp)
+    }
+
+    fn zero_controller() -> Controller {
+        let mlp = Mlp::new(
+            "zero",
+            vec![OBS_DIM, ACTION_DIM],
+            Activation::Elu,
+            None,
+            vec![Layer {
+                weights: vec![0.0; ACTION_DIM * OBS_DIM],
+                bias: vec![0.0; ACTION_DIM],
+            }],
+        )
+        .unwrap();
+        Controller::single(mlp)
+    }
+
+    #[test]
+    fn a_standing_controller_succeeds_and_a_limp_one_fails() {
+        let robot = Arc::new(Robot::aidin8().unwrap());
+        let cfg = EvalConfig {
+            episodes: 6,
+            init: InitKind::Standing,
+            window: 1.0,
+            hold: 0.5,
+            ..Default::default()
+        };
+        let good = evaluate(&stand_controller(&robot), robot.clone(), &cfg);
+        assert_eq!(good.successes, 6, "{}", good.table());
+        assert!(good.time_to_recover_s.p90 < 0.1);
+        let drops = EvalConfig {
+            init: InitKind::RandomDrop,
+            ..cfg
+        };
+        let bad = evaluate(&zero_controller(), robot, &drops);
+        assert_eq!(bad.successes, 0, "{}", bad.table());
+        assert_eq!(
+            bad.sigma_action_rate, 0.0,
+            "a constant policy has no action rate"
+        );
+    }
+
+    #[test]
+    fn moments_give_the_sample_standard_deviation() {
+        let mut m = Moments::default();
+        for v in [1.0f32, 2.0, 3.0, 4.0] {
+            m.add(&[v; NUM_JOINTS]);
+        }
+        // Per joint: 4 samples, variance 5/3. Overall: the same values 12 times each, 48 samples.
+        assert!((m.per_joint()[0] - (5.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert!((m.overall() - (1.25f64 * 48.0 / 47.0).sqrt()).abs() < 1e-12);
+    }
+}

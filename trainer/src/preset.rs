@@ -1,0 +1,104 @@
+//! Training presets: how many environments, how long, and the PPO and environment settings (`trainer/presets/`).
+
+use crate::config::PpoConfig;
+use serde::{Deserialize, Serialize};
+use sim::EnvConfig;
+use std::path::Path;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Preset {
+    pub num_envs: usize,
+    pub iterations: u64,
+    pub checkpoint_every: u64,
+    /// Simulation threads; 0 uses every core.
+    #[serde(default)]
+    pub threads: usize,
+    #[serde(default)]
+    pub ppo: PpoConfig,
+    #[serde(default)]
+    pub env: EnvConfig,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PresetError {
+    #[error("cannot read preset {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("invalid preset {path}: {message}")]
+    Invalid { path: String, message: String },
+    #[error("unknown preset {0:?}: built-in presets are cpu, paper and tiny, or give a path to a TOML file")]
+    Unknown(String),
+}
+
+impl Preset {
+    pub fn resolve(name_or_path: &str) -> Result<Self, PresetError> {
+        match name_or_path {
+            "cpu" => Self::parse(include_str!("../presets/cpu.toml"), "cpu"),
+            "paper" => Self::parse(include_str!("../presets/paper.toml"), "paper"),
+            "tiny" => Self::parse(include_str!("../presets/tiny.toml"), "tiny"),
+            p if Path::new(p).exists() => {
+                let text = std::fs::read_to_string(p).map_err(|source| PresetError::Io {
+                    path: p.to_string(),
+                    source,
+                })?;
+                Self::parse(&text, p)
+            }
+            other => Err(PresetError::Unknown(other.to_string())),
+        }
+    }
+
+    pub fn parse(text: &str, origin: &str) -> Result<Self, PresetError> {
+        let invalid = |message: String| PresetError::Invalid {
+            path: origin.to_string(),
+            message,
+        };
+        let p: Preset = toml::from_str(text).map_err(|e| invalid(e.to_string()))?;
+        p.ppo.validate().map_err(|e| invalid(e.to_string()))?;
+        p.env.validate().map_err(invalid)?;
+        if p.num_envs == 0 || p.num_envs > 1 << 16 {
+            return Err(invalid(format!(
+                "num_envs must be in 1..=65536, got {}",
+                p.num_envs
+            )));
+        }
+        if p.iterations == 0 || p.checkpoint_every == 0 {
+            return Err(invalid(
+                "iterations and checkpoint_every must be at least 1".into(),
+            ));
+        }
+        Ok(p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_presets_parse() {
+        for name in ["cpu", "paper", "tiny"] {
+            Preset::resolve(name).unwrap();
+        }
+        let paper = Preset::resolve("paper").unwrap();
+        assert_eq!(paper.num_envs, 4096);
+        assert_eq!(paper.ppo.actor_hidden, vec![512, 256, 128]);
+        assert_eq!(paper.iterations, 5000);
+    }
+
+    #[test]
+    fn bad_presets_are_refused() {
+        assert!(Preset::parse("num_envs = 0\niterations = 1\ncheckpoint_every = 1", "t").is_err());
+        assert!(Preset::parse(
+            "num_envs = 4\niterations = 1\ncheckpoint_every = 1\nbogus = 3",
+            "t"
+        )
+        .is_err());
+        assert!(matches!(
+            Preset::resolve("huge"),
+            Err(PresetError::Unknown(_))
+        ));
+    }
+}

@@ -1,0 +1,140 @@
+//! A training task: the target posture, the reward weights and the initial-state mix, read from a TOML file
+//! (`trainer/tasks/*.toml` ship the paper's `standup` and `selfright`).
+
+use crate::reward::{RewardSpec, Weights};
+use serde::{Deserialize, Serialize};
+use sim::{InitConfig, Robot};
+use std::path::Path;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Posture {
+    Standing,
+    Sitting,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskConfig {
+    pub name: String,
+    /// q_task of the joint-position term.
+    pub posture: Posture,
+    #[serde(default = "default_alpha")]
+    pub kernel_alpha: f32,
+    /// Height for the base-height term (m); the robot's success height when absent.
+    #[serde(default)]
+    pub h_des: Option<f32>,
+    pub weights: Weights,
+    /// The initial-state mix; fields left out keep their defaults.
+    #[serde(default)]
+    pub init: InitConfig,
+}
+
+fn default_alpha() -> f32 {
+    2.0
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum TaskError {
+    #[error("cannot read task {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("invalid task {path}: {message}")]
+    Invalid { path: String, message: String },
+    #[error("unknown task {0:?}: built-in tasks are standup and selfright, or give a path to a TOML file")]
+    Unknown(String),
+}
+
+impl TaskConfig {
+    /// A built-in task by name, or a TOML file by path.
+    pub fn resolve(name_or_path: &str) -> Result<Self, TaskError> {
+        match name_or_path {
+            "standup" => Self::parse(include_str!("../tasks/standup.toml"), "standup"),
+            "selfright" => Self::parse(include_str!("../tasks/selfright.toml"), "selfright"),
+            p if Path::new(p).exists() => {
+                let text = std::fs::read_to_string(p).map_err(|source| TaskError::Io {
+                    path: p.to_string(),
+                    source,
+                })?;
+                Self::parse(&text, p)
+            }
+            other => Err(TaskError::Unknown(other.to_string())),
+        }
+    }
+
+    pub fn parse(text: &str, origin: &str) -> Result<Self, TaskError> {
+        let invalid = |message: String| TaskError::Invalid {
+            path: origin.to_string(),
+            message,
+        };
+        let task: TaskConfig = toml::from_str(text).map_err(|e| invalid(e.to_string()))?;
+        task.weights.validate().map_err(invalid)?;
+        task.init.validate().map_err(invalid)?;
+        if !(task.kernel_alpha.is_finite() && task.kernel_alpha > 0.0) {
+            return Err(invalid(format!(
+                "kernel_alpha must be > 0, got {}",
+                task.kernel_alpha
+            )));
+        }
+        if let Some(h) = task.h_des {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(invalid(format!("h_des must be > 0 m, got {h}")));
+            }
+        }
+        Ok(task)
+    }
+
+    pub fn reward_spec(&self, robot: &Robot) -> RewardSpec {
+        let q_task = match self.posture {
+            Posture::Standing => *robot.standing(),
+            Posture::Sitting => *robot.sitting(),
+        };
+        RewardSpec::new(
+            self.weights.clone(),
+            q_task,
+            self.kernel_alpha,
+            self.h_des.unwrap_or(robot.success_height()),
+            robot.actuators(),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtin_tasks_carry_the_paper_weights() {
+        let s = TaskConfig::resolve("standup").unwrap();
+        assert_eq!(
+            s.weights.as_array(),
+            [1.0, -5.0, 1.0, -1e-5, -0.025, -1.0, -1e-6, -1.0]
+        );
+        assert_eq!(s.posture, Posture::Standing);
+        let r = TaskConfig::resolve("selfright").unwrap();
+        assert_eq!(r.weights.base_height, 0.0);
+        assert_eq!(r.weights.joint_position, 8.0);
+        assert_eq!(r.posture, Posture::Sitting);
+        assert_eq!(r.init.p_random_drop, 1.0);
+    }
+
+    #[test]
+    fn bad_tasks_are_refused_with_a_reason() {
+        assert!(matches!(
+            TaskConfig::resolve("walk"),
+            Err(TaskError::Unknown(_))
+        ));
+        let text = include_str!("../tasks/standup.toml")
+            .replace("orientation = -5.0", "orientation = nan");
+        let e = TaskConfig::parse(&text, "t").unwrap_err().to_string();
+        assert!(e.contains("finite"), "{e}");
+        let text = include_str!("../tasks/standup.toml")
+            .replace("posture = \"standing\"", "posture = \"lying\"");
+        assert!(TaskConfig::parse(&text, "t").is_err());
+        let text =
+            include_str!("../tasks/standup.toml").replace("p_standing = 0.1", "p_standing = -1.0");
+        assert!(TaskConfig::parse(&text, "t").is_err());
+    }
+}

@@ -1,0 +1,245 @@
+//! The training loop behind `trainer train`: PPO on the robot for a task and a preset, with JSONL metrics,
+//! periodic checkpoints, resume, and a clean stop on request (Ctrl-C) that writes a checkpoint first.
+
+use crate::checkpoint::CheckpointError;
+use crate::eval::{evaluate, EvalConfig, EvalReport};
+use crate::policy_io::single_policy;
+use crate::preset::{Preset, PresetError};
+use crate::robot_env::RobotEnv;
+use crate::task::{TaskConfig, TaskError};
+use crate::{Ppo, PpoError};
+use agent::policy::{PolicyError, TrainingMeta};
+use serde::{Deserialize, Serialize};
+use sim::{InitKind, Robot};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error(transparent)]
+    Task(#[from] TaskError),
+    #[error(transparent)]
+    Preset(#[from] PresetError),
+    #[error(transparent)]
+    Sim(#[from] sim::SimError),
+    #[error(transparent)]
+    Ppo(#[from] PpoError),
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{0} already holds a run: pass --resume to continue it or choose another --out")]
+    Exists(PathBuf),
+    #[error("--resume: {0} holds no checkpoint")]
+    NothingToResume(PathBuf),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> TrainError + '_ {
+    move |source| TrainError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+pub struct TrainArgs {
+    pub task: String,
+    pub preset: String,
+    pub seed: u64,
+    pub out: PathBuf,
+    pub resume: bool,
+    pub iterations: Option<u64>,
+    pub robot: Arc<Robot>,
+    /// Episodes of the final evaluation (0 skips it).
+    pub eval_episodes: usize,
+}
+
+/// One iteration as the progress display sees it.
+pub struct Progress {
+    pub iteration: u64,
+    pub total: u64,
+    pub samples_per_s: f64,
+    pub mean_reward: f64,
+    pub up_rate: Option<f64>,
+}
+
+/// What a finished (or stopped) run leaves in `summary.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrainSummary {
+    pub task: String,
+    pub preset: String,
+    pub seed: u64,
+    pub iterations: u64,
+    pub samples: u64,
+    pub wall_s: f64,
+    pub collect_s: f64,
+    pub update_s: f64,
+    pub stopped_early: bool,
+    pub policy: Option<PathBuf>,
+    pub eval: Option<EvalReport>,
+}
+
+pub fn checkpoint_dir(out: &Path) -> PathBuf {
+    out.join("checkpoint")
+}
+
+/// Writes the policy file of the checkpoint in `run`.
+pub fn export(run: &Path, out: &Path, robot: &Robot, task: Option<&str>) -> Result<(), TrainError> {
+    let ppo = Ppo::load_checkpoint(&checkpoint_dir(run))?;
+    let actor = ppo.export_actor()?;
+    let meta = TrainingMeta {
+        run_name: run.file_name().map(|n| n.to_string_lossy().into_owned()),
+        task: task.map(str::to_string),
+        iterations: Some(ppo.iteration()),
+        ..Default::default()
+    };
+    single_policy(robot, &actor, meta)?.save(out)?;
+    Ok(())
+}
+
+/// Trains until the preset's iteration count (or `iterations`), or until `stop` is set.
+pub fn train(
+    args: &TrainArgs,
+    stop: &AtomicBool,
+    mut on_iteration: impl FnMut(&Progress),
+) -> Result<TrainSummary, TrainError> {
+    let task = TaskConfig::resolve(&args.task)?;
+    let preset = Preset::resolve(&args.preset)?;
+    let total = args.iterations.unwrap_or(preset.iterations);
+    let out = &args.out;
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let ckpt = checkpoint_dir(out);
+    let mut ppo = if args.resume {
+        if !ckpt.exists() {
+            return Err(TrainError::NothingToResume(out.clone()));
+        }
+        Ppo::load_checkpoint(&ckpt)?
+    } else {
+        if ckpt.exists() {
+            return Err(TrainError::Exists(out.clone()));
+        }
+        Ppo::new(preset.ppo.clone(), sim::OBS_DIM, sim::ACTION_DIM, args.seed)?
+    };
+    // A resumed run restarts its environments from a seed advanced by the iteration: new episodes, same stream.
+    let env_seed = args
+        .seed
+        .wrapping_mul(1_000_003)
+        .wrapping_add(ppo.iteration());
+    let mut env = RobotEnv::new(
+        args.robot.clone(),
+        &task,
+        preset.env.clone(),
+        preset.num_envs,
+        env_seed,
+        preset.threads,
+    )?;
+    let metrics = out.join("metrics.jsonl");
+    let mut log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&metrics)
+        .map_err(io(&metrics))?;
+    let t0 = Instant::now();
+    let per_iter = (preset.num_envs * preset.ppo.horizon) as u64;
+    let (mut collect_s, mut update_s) = (0.0, 0.0);
+    let mut stopped_early = false;
+    while ppo.iteration() < total {
+        let c = ppo.collect(&mut env)?;
+        let u = ppo.update()?;
+        collect_s += c.seconds;
+        update_s += u.seconds;
+        let it = ppo.iteration();
+        let stats: serde_json::Map<String, serde_json::Value> = c
+            .env_stats
+            .iter()
+            .map(|(k, v)| (k.clone(), serde_json::json!(v)))
+            .collect();
+        let sps = per_iter as f64 / (c.seconds + u.seconds);
+        let up_rate = stats.get("episode_end_up_rate").and_then(|v| v.as_f64());
+        let line = serde_json::json!({
+            "iteration": it,
+            "samples": it * per_iter,
+            "wall_s": t0.elapsed().as_secs_f64(),
+            "collect_s": c.seconds,
+            "update_s": u.seconds,
+            "samples_per_s": sps,
+            "mean_reward": c.mean_reward,
+            "mean_episode_return": c.mean_episode_return,
+            "surrogate_loss": u.surrogate_loss,
+            "value_loss": u.value_loss,
+            "entropy": u.entropy,
+            "kl": u.kl,
+            "learning_rate": u.learning_rate,
+            "grad_norm": u.grad_norm,
+            "env": stats,
+        });
+        writeln!(log, "{line}").map_err(io(&metrics))?;
+        on_iteration(&Progress {
+            iteration: it,
+            total,
+            samples_per_s: sps,
+            mean_reward: c.mean_reward,
+            up_rate,
+        });
+        let stopping = stop.load(Ordering::SeqCst);
+        if it % preset.checkpoint_every == 0 || it == total || stopping {
+            ppo.save_checkpoint(&ckpt)?;
+        }
+        if stopping {
+            stopped_early = true;
+            break;
+        }
+    }
+    ppo.save_checkpoint(&ckpt)?;
+    let (policy, eval) = if stopped_early {
+        (None, None)
+    } else {
+        let path = out.join("policy.arspol");
+        export(out, &path, &args.robot, Some(&task.name))?;
+        let eval = (args.eval_episodes > 0).then(|| {
+            let file =
+                agent::policy::PolicyFile::load(&path, &crate::policy_io::robot_spec(&args.robot));
+            file.map(|f| {
+                let init = if task.init.p_random_drop > 0.0 {
+                    InitKind::RandomDrop
+                } else {
+                    InitKind::UprightDrop
+                };
+                let cfg = EvalConfig {
+                    episodes: args.eval_episodes,
+                    init,
+                    ..Default::default()
+                };
+                evaluate(f.controller(), args.robot.clone(), &cfg)
+            })
+        });
+        (Some(path), eval.transpose()?)
+    };
+    let summary = TrainSummary {
+        task: task.name.clone(),
+        preset: args.preset.clone(),
+        seed: args.seed,
+        iterations: ppo.iteration(),
+        samples: ppo.iteration() * per_iter,
+        wall_s: t0.elapsed().as_secs_f64(),
+        collect_s,
+        update_s,
+        stopped_early,
+        policy,
+        eval,
+    };
+    let path = out.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary).map_err(|e| TrainError::Io {
+        path: path.clone(),
+        source: std::io::Error::other(e),
+    })?;
+    std::fs::write(&path, text).map_err(io(&path))?;
+    Ok(summary)
+}

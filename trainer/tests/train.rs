@@ -1,0 +1,55 @@
+//! The training loop end to end on the `tiny` preset: train, stop, resume, export, evaluate.
+
+use sim::Robot;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use trainer::train::{train, TrainArgs, TrainError};
+
+fn args(out: &std::path::Path, resume: bool, iterations: u64) -> TrainArgs {
+    TrainArgs {
+        task: "standup".into(),
+        preset: "tiny".into(),
+        seed: 3,
+        out: out.to_path_buf(),
+        resume,
+        iterations: Some(iterations),
+        robot: Arc::new(Robot::aidin8().unwrap()),
+        eval_episodes: 2,
+    }
+}
+
+#[test]
+fn train_resume_export_and_evaluate() {
+    let out = std::env::temp_dir().join(format!("ars-train-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let stop = AtomicBool::new(false);
+    let mut seen = Vec::new();
+    let s = train(&args(&out, false, 2), &stop, |p| seen.push(p.iteration)).unwrap();
+    assert_eq!(seen, vec![1, 2]);
+    assert_eq!(s.iterations, 2);
+    assert!(out.join("checkpoint").exists() && out.join("policy.arspol").exists());
+    assert_eq!(s.eval.as_ref().map(|e| e.config.episodes), Some(2));
+
+    // A second run into the same directory without --resume is refused; with it, training continues.
+    assert!(matches!(
+        train(&args(&out, false, 3), &stop, |_| {}),
+        Err(TrainError::Exists(_))
+    ));
+    let s = train(&args(&out, true, 3), &stop, |p| seen.push(p.iteration)).unwrap();
+    assert_eq!(s.iterations, 3);
+    assert_eq!(seen, vec![1, 2, 3]);
+    let lines = std::fs::read_to_string(out.join("metrics.jsonl")).unwrap();
+    assert_eq!(lines.lines().count(), 3);
+    let first: serde_json::Value = serde_json::from_str(lines.lines().next().unwrap()).unwrap();
+    assert!(
+        first["env"]["term/orientation"].is_number(),
+        "every reward term is logged"
+    );
+
+    // A stop request ends the run after a checkpoint.
+    let stop = AtomicBool::new(true);
+    let s = train(&args(&out, true, 10), &stop, |_| {}).unwrap();
+    assert!(s.stopped_early);
+    assert_eq!(s.iterations, 4);
+    let _ = std::fs::remove_dir_all(&out);
+}
