@@ -80,6 +80,8 @@ enum Command {
 }
 
 fn main() -> Result<()> {
+    // Keep freed tensor memory in the process: page faults cost ~8 % of a PPO update otherwise.
+    trainer::allocator::retain_freed_memory();
     match Cli::parse().command {
         Command::Train {
             task,
