@@ -170,6 +170,12 @@ impl Env {
         self.qd_at_last_step = self.state.qd;
     }
 
+    /// Moves this episode's clock forward by `steps` (capped one short of the time limit), so that environments
+    /// started together do not all time out together (legged_gym spreads the first episode the same way).
+    pub fn advance_episode_clock(&mut self, steps: u32) {
+        self.step_in_episode = steps.min(self.config.episode_steps().saturating_sub(1));
+    }
+
     /// One policy step: map the action to joint targets, run `decimation` physics steps, refresh the state.
     pub fn step(&mut self, action: &[f32; ACTION_DIM]) -> StepOutcome {
         let a = clip_action(action);

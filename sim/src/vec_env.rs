@@ -114,6 +114,16 @@ impl VecEnv {
         &mut self.envs
     }
 
+    /// Spreads the environments' first time-outs evenly over one episode: without it every environment resets in
+    /// the same step and each rollout sees only one phase of the episode.
+    pub fn stagger_episodes(&mut self) {
+        let n = self.envs.len() as u64;
+        for (i, env) in self.envs.iter_mut().enumerate() {
+            let steps = env.config().episode_steps() as u64;
+            env.advance_episode_clock((i as u64 * steps / n.max(1)) as u32);
+        }
+    }
+
     /// Environments reset because their physics failed, since construction.
     pub fn faults(&self) -> u64 {
         self.faults.load(Ordering::Relaxed)

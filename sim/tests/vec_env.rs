@@ -121,3 +121,31 @@ fn a_non_finite_target_is_a_fault_not_a_torque() {
     assert_eq!(w.step(), Err(sim::Fault::NonFinite));
     assert!(w.torques().iter().all(|t| *t == 0.0));
 }
+
+#[test]
+fn staggered_episodes_time_out_at_different_steps() {
+    let robot = Arc::new(Robot::aidin8().unwrap());
+    let cfg = EnvConfig {
+        episode_length: 0.1, // 10 policy steps
+        ..Default::default()
+    };
+    let n = 5;
+    let mut v = VecEnv::new(robot, cfg, n, 1, 1).unwrap();
+    v.stagger_episodes();
+    let mut b = Buffers::new(n, 0);
+    let actions = vec![0.0; n * ACTION_DIM];
+    let mut first_done = vec![None; n];
+    for k in 0..10 {
+        v.step(&actions, b.step_buffers(), |_, _, _| 0.0);
+        for (i, d) in b.dones.iter().enumerate() {
+            if *d && first_done[i].is_none() {
+                first_done[i] = Some(k);
+            }
+        }
+    }
+    // Offsets 0, 2, 4, 6, 8 steps: the first time-outs come after 10, 8, 6, 4, 2 steps.
+    assert_eq!(
+        first_done,
+        vec![Some(9), Some(7), Some(5), Some(3), Some(1)]
+    );
+}

@@ -21,6 +21,10 @@ pub struct EvalConfig {
     pub hold: f32,
     pub terrain: TerrainConfig,
     pub seed: u64,
+    /// Drop heights, tilt bound and standing spread of the starts (the mix is replaced by `init`): a skill is
+    /// evaluated on the starts it was trained for.
+    #[serde(default)]
+    pub starts: InitConfig,
 }
 
 impl Default for EvalConfig {
@@ -32,6 +36,7 @@ impl Default for EvalConfig {
             hold: 0.5,
             terrain: TerrainConfig::Flat,
             seed: 1_000_000,
+            starts: InitConfig::default(),
         }
     }
 }
@@ -194,7 +199,7 @@ pub fn evaluate(controller: &Controller, robot: Arc<Robot>, cfg: &EvalConfig) ->
             p_random_drop: mix.0,
             p_upright_drop: mix.1,
             p_standing: mix.2,
-            ..Default::default()
+            ..cfg.starts.clone()
         },
         randomization: Randomization::none(),
         noise: ObsNoise::default(),
@@ -256,45 +261,6 @@ impl EvalReport {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use agent::policy::{Activation, Layer, Mlp};
-    use sim::observation::layout;
-
-    /// A linear policy whose action puts the PD target on the standing posture: a = 10·(q_stand − q).
-    fn stand_controller(robot: &Robot) -> Controller {
-        let mut w = vec![0.0; ACTION_DIM * OBS_DIM];
-        let mut b = vec![0.0; ACTION_DIM];
-        for j in 0..ACTION_DIM {
-            w[j * OBS_DIM + layout::Q + j] = -10.0;
-            b[j] = 10.0 * robot.standing()[j];
-        }
-        let mlp = Mlp::new(
-            "stand",
-            vec![OBS_DIM, ACTION_DIM],
-            Activation::Elu,
-            None,
-            vec![Layer {
-                weights: w,
-                bias: b,
-            }],
-        )
-        .unwrap();
-        Controller::single(mlp)
-    }
-
-    fn zero_controller() -> Controller {
-        let mlp = Mlp::new(
-            "zero",
-            vec![OBS_DIM, ACTION_DIM],
-            Activation::Elu,
-            None,
-            vec![Layer {
-                weights: vec![0.0; ACTION_DIM * OBS_DIM],
-                bias: vec![0.0; ACTION_DIM],
-            }],
-        )
-        .unwrap();
-        Controller::single(mlp)
-    }
 
     #[test]
     fn a_standing_controller_succeeds_and_a_limp_one_fails() {
@@ -306,14 +272,18 @@ mod tests {
             hold: 0.5,
             ..Default::default()
         };
-        let good = evaluate(&stand_controller(&robot), robot.clone(), &cfg);
+        let good = evaluate(
+            &crate::scripted::pose_tracker("stand", robot.standing(), 10.0),
+            robot.clone(),
+            &cfg,
+        );
         assert_eq!(good.successes, 6, "{}", good.table());
         assert!(good.time_to_recover_s.p90 < 0.1);
         let drops = EvalConfig {
             init: InitKind::RandomDrop,
             ..cfg
         };
-        let bad = evaluate(&zero_controller(), robot, &drops);
+        let bad = evaluate(&crate::scripted::limp(), robot, &drops);
         assert_eq!(bad.successes, 0, "{}", bad.table());
         assert_eq!(
             bad.sigma_action_rate, 0.0,

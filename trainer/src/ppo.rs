@@ -43,6 +43,8 @@ pub enum PpoError {
     },
     #[error("the loss gradient is not finite; the update stopped before changing the weights")]
     NonFiniteGradient,
+    #[error("imitation term: {0}")]
+    Imitation(String),
     #[error("reading a tensor back failed: {0}")]
     Tensor(String),
 }
@@ -65,6 +67,8 @@ pub struct Ppo {
     pub(crate) storage: Option<RolloutStorage>,
     pub(crate) buffers: crate::rollout::StepBuffers,
     pub(crate) minibatch: Minibatch,
+    /// ARS's imitation term; not part of a checkpoint (whoever resumes sets it again).
+    pub(crate) imitation: Option<crate::imitation::Imitation>,
 }
 
 /// Adam as rsl_rl configures torch's: eps 1e-8 (burn's default is 1e-5).
@@ -128,6 +132,7 @@ impl Ppo {
             storage: None,
             buffers: Default::default(),
             minibatch: Minibatch::default(),
+            imitation: None,
         })
     }
 
@@ -137,6 +142,41 @@ impl Ppo {
 
     pub fn learning_rate(&self) -> f64 {
         self.lr
+    }
+
+    /// Adds β·‖π_teacher(s) − π(s)‖² to the loss from the next rollout on (Gaussian policies only: the term
+    /// compares mean actions).
+    pub fn set_teacher(
+        &mut self,
+        teacher: Box<dyn crate::imitation::Teacher>,
+        beta: f32,
+    ) -> Result<(), PpoError> {
+        if !self.dist.has_log_std() {
+            return Err(PpoError::Imitation("needs a Gaussian policy".into()));
+        }
+        if !(beta.is_finite() && beta >= 0.0) {
+            return Err(PpoError::Imitation(format!(
+                "beta must be >= 0, got {beta}"
+            )));
+        }
+        self.imitation = Some(crate::imitation::Imitation { teacher, beta });
+        Ok(())
+    }
+
+    /// Changes β of the imitation term; false when there is no teacher.
+    pub fn set_imitation_beta(&mut self, beta: f32) -> bool {
+        match self.imitation.as_mut() {
+            Some(im) if beta.is_finite() && beta >= 0.0 => {
+                im.beta = beta;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Drops the teacher: pure PPO from the next update on.
+    pub fn clear_teacher(&mut self) {
+        self.imitation = None;
     }
 
     /// Completed `update` calls.

@@ -18,6 +18,25 @@ pub struct Preset {
     pub ppo: PpoConfig,
     #[serde(default)]
     pub env: EnvConfig,
+    /// Imitate a scripted reference for the first iterations (none: pure PPO, as the paper trains its skills).
+    #[serde(default)]
+    pub warm_start: Option<WarmStart>,
+}
+
+/// A warm start: for the first `iterations`, the loss gets β·‖π_ref(s) − π(s)‖² with β falling linearly from
+/// `beta` to 0, where π_ref drives every joint straight to the task's posture (`scripted::pose_tracker`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WarmStart {
+    pub beta: f32,
+    pub iterations: u64,
+}
+
+impl WarmStart {
+    /// β for iteration `it` (0-based), `None` once the warm start is over.
+    pub fn beta_at(&self, it: u64) -> Option<f32> {
+        (it < self.iterations).then(|| self.beta * (1.0 - it as f32 / self.iterations as f32))
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -63,6 +82,14 @@ impl Preset {
                 "num_envs must be in 1..=65536, got {}",
                 p.num_envs
             )));
+        }
+        if let Some(w) = &p.warm_start {
+            if !(w.beta.is_finite() && w.beta > 0.0 && w.iterations > 0) {
+                return Err(invalid(format!(
+                    "warm_start needs beta > 0 and iterations >= 1, got {} and {}",
+                    w.beta, w.iterations
+                )));
+            }
         }
         if p.iterations == 0 || p.checkpoint_every == 0 {
             return Err(invalid(

@@ -38,6 +38,7 @@ impl RobotEnv {
         let spec = task.reward_spec(&robot);
         let success_height = robot.success_height();
         let mut inner = sim::VecEnv::new(robot, env, num_envs, seed, threads)?;
+        inner.stagger_episodes();
         let mut buffers = Buffers::new(num_envs, EXTRAS);
         inner.observe(&mut buffers.obs);
         Ok(Self {

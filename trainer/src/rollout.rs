@@ -119,6 +119,10 @@ impl Ppo {
                 storage.log_probs[rows.start + i] = self.dist.sample(p, &mut self.rng, a);
             }
             storage.obs[rows.start * od..rows.end * od].copy_from_slice(&self.buffers.obs);
+            if let Some(im) = self.imitation.as_mut() {
+                let out = &mut storage.teacher_actions[rows.start * aw..rows.end * aw];
+                im.teacher.label(&self.buffers.raw_obs, out);
+            }
             storage.actions[rows.start * aw..rows.end * aw].copy_from_slice(&self.buffers.actions);
             storage.dist_params[rows.start * pw..rows.end * pw].copy_from_slice(&params);
             storage.values[rows.clone()].copy_from_slice(&values);

@@ -20,6 +20,8 @@ pub struct RolloutStorage {
     pub dist_params: Vec<f32>,
     pub advantages: Vec<f32>,
     pub returns: Vec<f32>,
+    /// The teacher's actions for the same states (zeros without a teacher).
+    pub teacher_actions: Vec<f32>,
     /// Steps written in this iteration.
     pub step: usize,
 }
@@ -48,6 +50,7 @@ impl RolloutStorage {
             dist_params: vec![0.0; n * param_width],
             advantages: vec![0.0; n],
             returns: vec![0.0; n],
+            teacher_actions: vec![0.0; n * action_width],
             step: 0,
         }
     }
@@ -69,6 +72,8 @@ impl RolloutStorage {
             batch.obs[row * od..(row + 1) * od].copy_from_slice(&self.obs[i * od..(i + 1) * od]);
             batch.actions[row * aw..(row + 1) * aw]
                 .copy_from_slice(&self.actions[i * aw..(i + 1) * aw]);
+            batch.teacher_actions[row * aw..(row + 1) * aw]
+                .copy_from_slice(&self.teacher_actions[i * aw..(i + 1) * aw]);
             batch.dist_params[row * pw..(row + 1) * pw]
                 .copy_from_slice(&self.dist_params[i * pw..(i + 1) * pw]);
             batch.log_probs[row] = self.log_probs[i];
@@ -85,6 +90,7 @@ pub struct Minibatch {
     pub size: usize,
     pub obs: Vec<f32>,
     pub actions: Vec<f32>,
+    pub teacher_actions: Vec<f32>,
     pub dist_params: Vec<f32>,
     pub log_probs: Vec<f32>,
     pub values: Vec<f32>,
@@ -97,6 +103,7 @@ impl Minibatch {
         self.size = size;
         self.obs.resize(size * obs_dim, 0.0);
         self.actions.resize(size * action_width, 0.0);
+        self.teacher_actions.resize(size * action_width, 0.0);
         self.dist_params.resize(size * param_width, 0.0);
         for v in [
             &mut self.log_probs,

@@ -86,14 +86,18 @@ impl TaskConfig {
         Ok(task)
     }
 
-    pub fn reward_spec(&self, robot: &Robot) -> RewardSpec {
-        let q_task = match self.posture {
+    /// The posture of the joint-position term on `robot`.
+    pub fn q_task(&self, robot: &Robot) -> [f32; sim::NUM_JOINTS] {
+        match self.posture {
             Posture::Standing => *robot.standing(),
             Posture::Sitting => *robot.sitting(),
-        };
+        }
+    }
+
+    pub fn reward_spec(&self, robot: &Robot) -> RewardSpec {
         RewardSpec::new(
             self.weights.clone(),
-            q_task,
+            self.q_task(robot),
             self.kernel_alpha,
             self.h_des.unwrap_or(robot.success_height()),
             robot.actuators(),

@@ -3,9 +3,11 @@
 
 use crate::checkpoint::CheckpointError;
 use crate::eval::{evaluate, EvalConfig, EvalReport};
+use crate::imitation::ControllerTeacher;
 use crate::policy_io::single_policy;
 use crate::preset::{Preset, PresetError};
 use crate::robot_env::RobotEnv;
+use crate::scripted::pose_tracker;
 use crate::task::{TaskConfig, TaskError};
 use crate::{Ppo, PpoError};
 use agent::policy::{PolicyError, TrainingMeta};
@@ -151,6 +153,19 @@ pub fn train(
     let (mut collect_s, mut update_s) = (0.0, 0.0);
     let mut stopped_early = false;
     while ppo.iteration() < total {
+        match preset
+            .warm_start
+            .as_ref()
+            .and_then(|w| w.beta_at(ppo.iteration()))
+        {
+            Some(beta) if !ppo.set_imitation_beta(beta) => {
+                let posture = task.q_task(&args.robot);
+                let reference = pose_tracker("warm-start", &posture, 10.0);
+                ppo.set_teacher(Box::new(ControllerTeacher::new(reference)), beta)?;
+            }
+            Some(_) => {}
+            None => ppo.clear_teacher(),
+        }
         let c = ppo.collect(&mut env)?;
         let u = ppo.update()?;
         collect_s += c.seconds;
@@ -178,6 +193,7 @@ pub fn train(
             "kl": u.kl,
             "learning_rate": u.learning_rate,
             "grad_norm": u.grad_norm,
+            "imitation_loss": u.imitation_loss,
             "env": stats,
         });
         writeln!(log, "{line}").map_err(io(&metrics))?;
@@ -215,6 +231,7 @@ pub fn train(
                 let cfg = EvalConfig {
                     episodes: args.eval_episodes,
                     init,
+                    starts: task.init.clone(),
                     ..Default::default()
                 };
                 evaluate(f.controller(), args.robot.clone(), &cfg)

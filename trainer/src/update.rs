@@ -13,6 +13,7 @@ use rand::seq::SliceRandom;
 use crate::config::LrSchedule;
 use crate::distribution::ActionDistribution;
 use crate::grad_clip::clip_global_norm;
+use crate::imitation::imitation_loss;
 use crate::loss::{clipped_surrogate, value_loss};
 use crate::ppo::{Ppo, PpoError};
 use crate::storage::Minibatch;
@@ -27,6 +28,8 @@ pub struct UpdateStats {
     pub learning_rate: f64,
     /// Global gradient norm before clipping.
     pub grad_norm: f64,
+    /// ‖π_teacher − π‖² before β (0 without a teacher).
+    pub imitation_loss: f64,
     pub seconds: f64,
     /// Samples through forward+backward+Adam (transitions x epochs).
     pub samples: usize,
@@ -54,7 +57,7 @@ impl Ppo {
             });
         }
         let mut order: Vec<usize> = (0..total).collect();
-        let mut sums = [0.0f64; 5];
+        let mut sums = [0.0f64; 6];
         let mut count = 0usize;
         let mut result = Ok(());
         'epochs: for _ in 0..self.config.epochs {
@@ -91,13 +94,14 @@ impl Ppo {
             kl: sums[3] / c,
             learning_rate: self.lr,
             grad_norm: sums[4] / c,
+            imitation_loss: sums[5] / c,
             seconds: start.elapsed().as_secs_f64(),
             samples: mb_size * mbs * self.config.epochs,
         })
     }
 
-    /// One gradient step; returns [surrogate, value loss, entropy, KL, grad norm].
-    pub(crate) fn minibatch_step(&mut self, b: &Minibatch) -> Result<[f64; 5], PpoError> {
+    /// One gradient step; returns [surrogate, value loss, entropy, KL, grad norm, imitation loss].
+    pub(crate) fn minibatch_step(&mut self, b: &Minibatch) -> Result<[f64; 6], PpoError> {
         let (s, od) = (b.size, self.obs_dim);
         let (aw, pw) = (self.dist.action_width(), self.dist.param_width());
         let d = self.device.clone();
@@ -133,9 +137,18 @@ impl Ppo {
             clip,
             self.config.clipped_value_loss,
         );
-        let entropy = self.dist.entropy(params).mean();
-        let loss = surrogate.clone() + value_loss.clone().mul_scalar(self.config.value_coef)
+        let entropy = self.dist.entropy(params.clone()).mean();
+        let mut loss = surrogate.clone() + value_loss.clone().mul_scalar(self.config.value_coef)
             - entropy.clone().mul_scalar(self.config.entropy_coef);
+        let imitation = match &self.imitation {
+            Some(im) => {
+                let teacher = self.tensor2(b.teacher_actions.clone(), s, aw, &d);
+                let l = imitation_loss(params.narrow(1, 0, aw), teacher);
+                loss = loss + l.clone().mul_scalar(im.beta);
+                l.detach()
+            }
+            None => surrogate.zeros_like(),
+        };
 
         let mut grads = GradientsParams::from_grads(loss.backward(), &self.model);
         let grad_norm = clip_global_norm(&mut grads, &self.param_ids, self.config.max_grad_norm);
@@ -147,7 +160,12 @@ impl Ppo {
         self.model = self.optimizer.step(self.lr, self.model.clone(), grads);
 
         let scalars = Tensor::cat(
-            vec![surrogate.detach(), value_loss.detach(), entropy.detach()],
+            vec![
+                surrogate.detach(),
+                value_loss.detach(),
+                entropy.detach(),
+                imitation,
+            ],
             0,
         )
         .into_data()
@@ -159,6 +177,7 @@ impl Ppo {
             scalars[2] as f64,
             kl,
             grad_norm as f64,
+            scalars[3] as f64,
         ])
     }
 }

@@ -9,6 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use trainer::eval::{evaluate, EvalConfig};
 use trainer::policy_io::robot_spec;
+use trainer::scripted::{limp, pose_tracker};
 use trainer::train::{export, train, TrainArgs};
 
 #[derive(Parser)]
@@ -23,6 +24,14 @@ enum Init {
     Drop,
     Upright,
     Standing,
+}
+
+/// Scripted references: drive every joint to a posture, or go limp.
+#[derive(Clone, Copy, ValueEnum)]
+enum Scripted {
+    Standing,
+    Sitting,
+    Limp,
 }
 
 #[derive(Subcommand)]
@@ -60,14 +69,35 @@ enum Command {
         #[arg(long, default_value_os_t = Robot::shipped_dir().join("aidin8.toml"))]
         robot: PathBuf,
     },
+    /// Draw the learning curves of one or more runs into a PNG.
+    Plot {
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        /// Default: curves.png in the first run.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Moving-average window in iterations.
+        #[arg(long, default_value_t = 25)]
+        window: usize,
+    },
     /// Evaluate a policy file: success rate, time to recover, smoothness.
     Eval {
-        #[arg(long)]
-        policy: PathBuf,
+        #[arg(
+            long,
+            required_unless_present = "scripted",
+            conflicts_with = "scripted"
+        )]
+        policy: Option<PathBuf>,
+        /// Evaluate a scripted reference instead of a policy file.
+        #[arg(long, value_enum)]
+        scripted: Option<Scripted>,
         #[arg(long, default_value_t = 200)]
         episodes: usize,
         #[arg(long, value_enum, default_value_t = Init::Drop)]
         init: Init,
+        /// Take drop heights and tilt bound of the starts from this task (name or TOML).
+        #[arg(long)]
+        task: Option<String>,
         /// Stairs rise (m); 0 is flat ground.
         #[arg(long, default_value_t = 0.0)]
         stairs: f32,
@@ -142,10 +172,22 @@ fn main() -> Result<()> {
             println!("wrote {}", out.display());
             Ok(())
         }
+        Command::Plot { runs, out, window } => {
+            let curves = runs
+                .iter()
+                .map(|r| trainer::plot::read_run(r))
+                .collect::<Result<Vec<_>, _>>()?;
+            let out = out.unwrap_or_else(|| runs[0].join("curves.png"));
+            trainer::plot::plot(&curves, &out, window)?;
+            println!("wrote {}", out.display());
+            Ok(())
+        }
         Command::Eval {
             policy,
+            scripted,
             episodes,
             init,
+            task,
             stairs,
             json,
             robot,
@@ -154,8 +196,18 @@ fn main() -> Result<()> {
                 bail!("--episodes must be at least 1");
             }
             let robot = Arc::new(Robot::load(&robot)?);
-            let file = agent::policy::PolicyFile::load(&policy, &robot_spec(&robot))
-                .with_context(|| format!("loading {}", policy.display()))?;
+            let controller = match (policy, scripted) {
+                (Some(policy), _) => agent::policy::PolicyFile::load(&policy, &robot_spec(&robot))
+                    .with_context(|| format!("loading {}", policy.display()))?
+                    .controller()
+                    .clone(),
+                (None, Some(Scripted::Standing)) => {
+                    pose_tracker("standing", robot.standing(), 10.0)
+                }
+                (None, Some(Scripted::Sitting)) => pose_tracker("sitting", robot.sitting(), 10.0),
+                (None, Some(Scripted::Limp)) => limp(),
+                (None, None) => bail!("give --policy or --scripted"),
+            };
             let terrain = if stairs > 0.0 {
                 TerrainConfig::Stairs {
                     rise: stairs,
@@ -173,9 +225,13 @@ fn main() -> Result<()> {
                     Init::Standing => InitKind::Standing,
                 },
                 terrain,
+                starts: match &task {
+                    Some(t) => trainer::task::TaskConfig::resolve(t)?.init,
+                    None => Default::default(),
+                },
                 ..Default::default()
             };
-            let report = evaluate(file.controller(), robot, &cfg);
+            let report = evaluate(&controller, robot, &cfg);
             print!("{}", report.table());
             if let Some(path) = json {
                 std::fs::write(&path, serde_json::to_string_pretty(&report)?)

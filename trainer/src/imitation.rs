@@ -1,0 +1,72 @@
+//! The imitation term of ARS (paper eq. 9): L = L_PPO + β·‖π_teacher(s) − π(s)‖², on the states the learner itself
+//! visits (DAgger: the teacher labels every state of the learner's rollout; its own actions never reach the env).
+
+use agent::policy::{Controller, Scratch};
+use burn::tensor::Tensor;
+
+/// Labels states with the action a teacher would take.
+pub trait Teacher: Send {
+    /// `raw_obs` holds `n` un-normalised observations (the robot's own units, as the teacher was trained on);
+    /// `out` receives `n` actions.
+    fn label(&mut self, raw_obs: &[f32], out: &mut [f32]);
+}
+
+/// A policy in the agent's runtime (a single network or π_base's selector + skills) as a teacher.
+pub struct ControllerTeacher {
+    controller: Controller,
+    scratch: Scratch,
+}
+
+impl ControllerTeacher {
+    pub fn new(controller: Controller) -> Self {
+        let scratch = controller.scratch();
+        Self {
+            controller,
+            scratch,
+        }
+    }
+}
+
+impl Teacher for ControllerTeacher {
+    fn label(&mut self, raw_obs: &[f32], out: &mut [f32]) {
+        let (od, ad) = (self.controller.obs_dim(), self.controller.act_dim());
+        for (o, a) in raw_obs.chunks_exact(od).zip(out.chunks_exact_mut(ad)) {
+            self.controller.act(o, &mut self.scratch, a);
+        }
+    }
+}
+
+/// The teacher and the weight of its term.
+pub struct Imitation {
+    pub teacher: Box<dyn Teacher>,
+    pub beta: f32,
+}
+
+/// `mean over the batch of Σ_j (μ_j − a*_j)²`: the squared distance between the learner's mean action and the
+/// teacher's, shape `[1]`.
+pub fn imitation_loss(mean: Tensor<2>, teacher: Tensor<2>) -> Tensor<1> {
+    (mean - teacher).square().sum_dim(1).mean()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::{Device, TensorData};
+
+    #[test]
+    fn zero_when_the_student_equals_the_teacher_and_the_gradient_is_analytic() {
+        let dev = Device::flex().autodiff();
+        let t = |v: Vec<f32>| Tensor::<2>::from_data(TensorData::new(v, [2, 2]), &dev);
+        let same = imitation_loss(t(vec![1.0, 2.0, 3.0, 4.0]), t(vec![1.0, 2.0, 3.0, 4.0]));
+        assert_eq!(same.into_scalar::<f32>(), 0.0);
+        let mean = t(vec![1.0, 2.0, 3.0, 4.0]).require_grad();
+        let loss = imitation_loss(mean.clone(), t(vec![0.0, 2.0, 3.0, 2.0]));
+        // Rows: 1² + 0 = 1 and 0 + 2² = 4 → mean 2.5; d/dμ = 2(μ − a*)/B.
+        assert!((loss.clone().into_scalar::<f32>() - 2.5).abs() < 1e-6);
+        let g = mean
+            .grad(&loss.backward())
+            .and_then(|g| g.into_data().try_into_vec::<f32>().ok())
+            .unwrap();
+        assert_eq!(g, vec![1.0, 0.0, 0.0, 2.0]);
+    }
+}
