@@ -1,0 +1,224 @@
+//! The command line: `console ui`, and the scriptable subcommands. Parsing is separate from running so tests
+//! check that bad input maps to exit code 2.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use crate::exit_code::Exit;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "console",
+    about = "Operators' terminal for the ARS fleet",
+    version
+)]
+pub struct Cli {
+    /// Talk to N animated fake robots instead of the network (preview and tests).
+    #[arg(long, global = true, value_name = "N", value_parser = clap::value_parser!(u16).range(0..=500))]
+    pub fixture: Option<u16>,
+    /// Seconds to wait for a robot's answer.
+    #[arg(long, global = true, default_value_t = 3.0, value_parser = positive_secs)]
+    pub timeout: f64,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The terminal UI.
+    Ui(UiArgs),
+    /// Robots on the network with their state.
+    Fleet {
+        #[arg(long)]
+        json: bool,
+    },
+    /// A mode command to one robot.
+    Cmd { robot: String, verb: Verb },
+    /// Kick a simulated robot: an impulse in a horizontal direction at a point of the base.
+    Kick {
+        robot: String,
+        /// Direction in degrees, 0 = +x (forward), 90 = +y (left).
+        #[arg(long, default_value_t = 90.0, allow_negative_numbers = true)]
+        dir: f32,
+        /// Impulse (N·s).
+        #[arg(long, default_value_t = 80.0)]
+        impulse: f32,
+        /// Point of the base, x,y,z (m).
+        #[arg(long, default_value = "0,0,0.05", value_parser = vec3, allow_hyphen_values = true)]
+        point: [f32; 3],
+        /// Duration (s).
+        #[arg(long, default_value_t = 0.1)]
+        duration: f32,
+    },
+    /// Change a simulated robot's base velocity by Δv x,y,z (m/s).
+    Push {
+        robot: String,
+        #[arg(value_parser = vec3, allow_hyphen_values = true)]
+        dv: [f32; 3],
+    },
+    /// Turn a simulated robot over and drop it from HEIGHT (m).
+    Flip {
+        robot: String,
+        #[arg(long, default_value_t = 0.3)]
+        height: f32,
+    },
+    /// Drop a simulated robot from HEIGHT (m) with roll,pitch,yaw in degrees.
+    Drop {
+        robot: String,
+        #[arg(long)]
+        height: f32,
+        #[arg(long, default_value = "0,0,0", value_parser = vec3, allow_hyphen_values = true)]
+        rpy: [f32; 3],
+    },
+    /// A robot's MCAP logs.
+    Logs {
+        #[command(subcommand)]
+        action: LogsAction,
+    },
+    /// Push a policy file to one robot or all (`all`), optionally through a canary first.
+    Deploy {
+        target: String,
+        policy: PathBuf,
+        #[arg(long)]
+        canary: Option<String>,
+    },
+    /// Swap back to the previous policy on one robot or all.
+    Rollback { target: String },
+    /// Print a robot's state as it streams (one line per sample).
+    Watch {
+        robot: String,
+        /// Stop after this many samples.
+        #[arg(long)]
+        count: Option<u64>,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct UiArgs {
+    /// Frames per second.
+    #[arg(long, default_value_t = 20.0, value_parser = fps)]
+    pub fps: f64,
+    /// Where pulled logs are saved.
+    #[arg(long, default_value = "pulled-logs")]
+    pub log_dir: PathBuf,
+    /// Pre-filled policy path in the deploy panel.
+    #[arg(long, default_value = "")]
+    pub policy: String,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum LogsAction {
+    List {
+        robot: String,
+        #[arg(long)]
+        json: bool,
+    },
+    Pull {
+        robot: String,
+        name: String,
+        #[arg(long, default_value = "pulled-logs")]
+        dest: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Verb {
+    Recover,
+    Damp,
+    Stand,
+    Estop,
+    Rearm,
+}
+
+fn vec3(s: &str) -> Result<[f32; 3], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    if parts.len() != 3 {
+        return Err(format!(
+            "need x,y,z (three comma-separated numbers), got {s:?}"
+        ));
+    }
+    let mut v = [0.0f32; 3];
+    for (slot, p) in v.iter_mut().zip(parts) {
+        *slot = p
+            .trim()
+            .parse::<f32>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("{p:?} is not a finite number"))?;
+    }
+    Ok(v)
+}
+
+fn positive_secs(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 600.0 => Ok(v),
+        _ => Err(format!("need seconds in (0, 600], got {s:?}")),
+    }
+}
+
+fn fps(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if (1.0..=120.0).contains(&v) => Ok(v),
+        _ => Err(format!("need frames per second in [1, 120], got {s:?}")),
+    }
+}
+
+/// Parses the arguments; `Err` carries clap's message and the exit code (0 for `--help`/`--version`, else 2).
+pub fn parse<I, T>(args: I) -> Result<Cli, (Exit, String)>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    Cli::try_parse_from(args).map_err(|e| {
+        let exit = if e.use_stderr() {
+            Exit::Usage
+        } else {
+            Exit::Ok
+        };
+        (exit, e.render().to_string())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn code(args: &[&str]) -> Exit {
+        match parse(std::iter::once("console").chain(args.iter().copied())) {
+            Ok(_) => Exit::Ok,
+            Err((e, _)) => e,
+        }
+    }
+
+    #[test]
+    fn good_lines_parse() {
+        assert_eq!(code(&["cmd", "r01", "recover"]), Exit::Ok);
+        assert_eq!(code(&["--fixture", "5", "fleet", "--json"]), Exit::Ok);
+        assert_eq!(code(&["push", "r01", "-1,0.5,0"]), Exit::Ok);
+        assert_eq!(
+            code(&["kick", "r01", "--dir", "-90", "--point", "-0.2,0,0"]),
+            Exit::Ok
+        );
+        assert_eq!(
+            code(&["deploy", "all", "p.arsp", "--canary", "r01"]),
+            Exit::Ok
+        );
+        assert_eq!(code(&["ui", "--fixture", "50"]), Exit::Ok);
+        assert_eq!(code(&["--help"]), Exit::Ok);
+    }
+
+    #[test]
+    fn bad_lines_are_usage_errors() {
+        assert_eq!(code(&[]), Exit::Usage);
+        assert_eq!(code(&["cmd", "r01", "jump"]), Exit::Usage);
+        assert_eq!(code(&["cmd", "r01"]), Exit::Usage);
+        assert_eq!(code(&["push", "r01", "1,2"]), Exit::Usage);
+        assert_eq!(code(&["push", "r01", "1,nan,2"]), Exit::Usage);
+        assert_eq!(code(&["drop", "r01"]), Exit::Usage);
+        assert_eq!(code(&["--timeout", "0", "fleet"]), Exit::Usage);
+        assert_eq!(code(&["--fixture", "9999", "fleet"]), Exit::Usage);
+        assert_eq!(code(&["ui", "--fps", "0"]), Exit::Usage);
+        assert_eq!(code(&["logs", "pull", "r01"]), Exit::Usage);
+    }
+}

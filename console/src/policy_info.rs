@@ -1,0 +1,109 @@
+//! What the deploy view shows about a policy file before it is pushed: loaded and validated with the agent's own
+//! loader, so a file the robot would reject is rejected here first.
+
+use std::path::{Path, PathBuf};
+
+use agent::policy::{Kind, PolicyError, PolicyFile, RobotSpec};
+
+/// The robot the console deploys to by default (`sim/robots/mini12.toml`: 12 joints, 45 observations).
+pub fn default_spec() -> RobotSpec {
+    RobotSpec {
+        name: "mini12".into(),
+        obs_dim: 9 + 3 * crate::messages::NUM_JOINTS,
+        act_dim: crate::messages::NUM_JOINTS,
+    }
+}
+
+/// A validated policy file's metadata.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PolicySummary {
+    pub path: PathBuf,
+    /// The id robots will report: the training run name, else the file stem.
+    pub policy_id: String,
+    pub robot: String,
+    pub kind: &'static str,
+    pub obs_dim: usize,
+    pub act_dim: usize,
+    /// `name: w0-w1-…` per network.
+    pub networks: Vec<String>,
+    pub run_name: Option<String>,
+    pub task: Option<String>,
+    pub eval_success: Option<f64>,
+    pub created_at: Option<String>,
+}
+
+impl PolicySummary {
+    pub fn load(path: &Path, spec: &RobotSpec) -> Result<PolicySummary, PolicyError> {
+        let file = PolicyFile::load(path, spec)?;
+        let c = file.controller();
+        let t = file.training();
+        let stem = path
+            .file_stem()
+            .map_or_else(|| "policy".into(), |s| s.to_string_lossy().into_owned());
+        Ok(PolicySummary {
+            path: path.to_path_buf(),
+            policy_id: t.run_name.clone().unwrap_or(stem),
+            robot: file.robot().to_string(),
+            kind: match c.kind() {
+                Kind::Single => "single (ARS)",
+                Kind::Hierarchical => "hierarchical (selector + skills)",
+            },
+            obs_dim: c.obs_dim(),
+            act_dim: c.act_dim(),
+            networks: c
+                .networks()
+                .map(|m| {
+                    let w: Vec<String> = m.widths().iter().map(usize::to_string).collect();
+                    format!("{}: {}", m.name(), w.join("-"))
+                })
+                .collect(),
+            run_name: t.run_name.clone(),
+            task: t.task.clone(),
+            eval_success: t.eval_success,
+            created_at: t.created_at.clone(),
+        })
+    }
+}
+
+/// Writes a small valid policy for `spec` to `path` (tests and the fixture preview use it).
+pub fn write_test_policy(path: &Path, spec: &RobotSpec, run_name: &str) -> Result<(), PolicyError> {
+    use agent::policy::{synth, Controller, TrainingMeta};
+    let mlp = synth::random_mlp("actor", &[spec.obs_dim, 16, spec.act_dim], true, 7)?;
+    let joints = (0..spec.act_dim).map(|j| format!("j{j}")).collect();
+    let meta = TrainingMeta {
+        run_name: Some(run_name.into()),
+        task: Some("ars".into()),
+        eval_success: Some(0.93),
+        ..TrainingMeta::default()
+    };
+    PolicyFile::new(&spec.name, joints, 0.25, Controller::single(mlp), meta)?.save(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn summary_shows_dims_run_and_eval() {
+        let dir = std::env::temp_dir().join(format!("console-policy-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&dir);
+        let path = dir.join("p.arsp");
+        let spec = default_spec();
+        assert!(write_test_policy(&path, &spec, "run-42").is_ok());
+        let s = PolicySummary::load(&path, &spec).map_err(|e| e.to_string());
+        assert_eq!(s.as_ref().map(|s| (s.obs_dim, s.act_dim)), Ok((45, 12)));
+        let s = s.unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(s.policy_id, "run-42");
+        assert_eq!(s.eval_success, Some(0.93));
+        assert_eq!(s.networks, ["actor: 45-16-12"]);
+        let other = RobotSpec {
+            name: "aidin8".into(),
+            ..spec
+        };
+        assert!(
+            PolicySummary::load(&path, &other).is_err(),
+            "wrong robot is refused"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
