@@ -1,0 +1,391 @@
+//! The MCAP recorder: state, events and commands on json channels with their jsonschema (agent/schema/*.json), so
+//! Foxglove shows and plots them. zstd chunks are closed and flushed every `flush_every` (default 0.5 s) so that after
+//! a `kill -9` the file reads back (with a streaming, summary-less reader) up to that long before the kill. Files rotate
+//! by size and age. A write error stops recording, reports the reason once through `on_stop`, and never blocks the
+//! caller: `record` only ever does a `try_send` into a bounded queue drained by the recorder's own thread.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{self, BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError, SyncSender, TrySendError};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// What a record is; each maps to one MCAP channel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Topic {
+    State,
+    Event,
+    Command,
+    CommandReply,
+}
+
+const TOPICS: [(Topic, &str, &str, &[u8]); 4] = [
+    (
+        Topic::State,
+        "state",
+        "ars.StateMsg",
+        include_bytes!("../schema/state.json"),
+    ),
+    (
+        Topic::Event,
+        "event",
+        "ars.EventMsg",
+        include_bytes!("../schema/event.json"),
+    ),
+    (
+        Topic::Command,
+        "cmd",
+        "ars.CommandRequest",
+        include_bytes!("../schema/command_request.json"),
+    ),
+    (
+        Topic::CommandReply,
+        "cmd_reply",
+        "ars.CommandReply",
+        include_bytes!("../schema/command_reply.json"),
+    ),
+];
+
+/// Where and how to record.
+#[derive(Clone, Debug)]
+pub struct RecorderConfig {
+    pub dir: PathBuf,
+    /// File names are `<prefix>-<unix ms>.mcap`; channels are `ars/robot/<prefix>/<topic>`.
+    pub prefix: String,
+    pub max_file_bytes: u64,
+    pub max_file_age: Duration,
+    pub flush_every: Duration,
+    /// Records queued before `record` starts dropping.
+    pub queue: usize,
+}
+
+impl RecorderConfig {
+    pub fn new(dir: impl Into<PathBuf>, prefix: impl Into<String>) -> RecorderConfig {
+        RecorderConfig {
+            dir: dir.into(),
+            prefix: prefix.into(),
+            max_file_bytes: 64 * 1024 * 1024,
+            max_file_age: Duration::from_secs(600),
+            flush_every: Duration::from_millis(500),
+            queue: 4096,
+        }
+    }
+}
+
+/// A seekable byte sink (a file, or a failing writer in tests).
+pub trait Sink: Write + Seek + Send {}
+impl<T: Write + Seek + Send> Sink for T {}
+
+/// Opens the sink for a new file path.
+pub type Opener = Box<dyn FnMut(&Path) -> io::Result<Box<dyn Sink>> + Send>;
+
+struct Rec {
+    topic: Topic,
+    log_time_ns: u64,
+    json: Vec<u8>,
+}
+
+/// State shared with the recorder thread.
+#[derive(Default)]
+struct Status {
+    active: Mutex<Option<String>>,
+    stopped: Mutex<Option<String>>,
+    dropped: AtomicU64,
+}
+
+/// A running recorder; dropping it finishes the current file (summary and footer).
+pub struct Recorder {
+    tx: Option<SyncSender<Rec>>,
+    status: Arc<Status>,
+    thread: Option<JoinHandle<()>>,
+}
+
+/// An error with its causes (mcap wraps I/O errors, e.g. "no space left on device", in its own).
+fn chain(context: &str, e: &dyn std::error::Error) -> String {
+    let mut text = format!("{context}: {e}");
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text.push_str(&format!(": {c}"));
+        cause = c.source();
+    }
+    text
+}
+
+/// Unix time now in nanoseconds (MCAP log time).
+pub fn now_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+impl Recorder {
+    /// Records into files under `config.dir` (created if missing).
+    pub fn start(
+        config: RecorderConfig,
+        on_stop: Box<dyn Fn(String) + Send>,
+    ) -> io::Result<Recorder> {
+        std::fs::create_dir_all(&config.dir)?;
+        let opener: Opener = Box::new(|path: &Path| {
+            let file = File::options().write(true).create_new(true).open(path)?;
+            Ok(Box::new(BufWriter::with_capacity(64 * 1024, file)) as Box<dyn Sink>)
+        });
+        Ok(Recorder::start_with(config, opener, on_stop))
+    }
+
+    /// Records through `opener` (tests use it to inject write errors).
+    pub fn start_with(
+        config: RecorderConfig,
+        opener: Opener,
+        on_stop: Box<dyn Fn(String) + Send>,
+    ) -> Recorder {
+        let (tx, rx) = mpsc::sync_channel(config.queue.max(1));
+        let status = Arc::new(Status::default());
+        let st = status.clone();
+        let thread = std::thread::Builder::new()
+            .name("mcap-recorder".into())
+            .spawn(move || {
+                let mut w = Worker {
+                    config,
+                    opener,
+                    status: st.clone(),
+                    file: None,
+                };
+                if let Err(reason) = w.run(rx) {
+                    *st.stopped.lock().unwrap_or_else(|e| e.into_inner()) = Some(reason.clone());
+                    *st.active.lock().unwrap_or_else(|e| e.into_inner()) = None;
+                    on_stop(reason);
+                }
+            });
+        match thread {
+            Ok(t) => Recorder {
+                tx: Some(tx),
+                status,
+                thread: Some(t),
+            },
+            Err(e) => {
+                *status.stopped.lock().unwrap_or_else(|e| e.into_inner()) =
+                    Some(format!("cannot start recorder thread: {e}"));
+                Recorder {
+                    tx: None,
+                    status,
+                    thread: None,
+                }
+            }
+        }
+    }
+
+    /// Queues one JSON message; false (and a drop counted) if the queue is full or recording has stopped.
+    pub fn record(&self, topic: Topic, log_time_ns: u64, json: Vec<u8>) -> bool {
+        let sent = self.tx.as_ref().map(|tx| {
+            tx.try_send(Rec {
+                topic,
+                log_time_ns,
+                json,
+            })
+        });
+        match sent {
+            Some(Ok(())) => true,
+            Some(Err(TrySendError::Full(_) | TrySendError::Disconnected(_))) | None => {
+                self.status.dropped.fetch_add(1, Ordering::Relaxed);
+                false
+            }
+        }
+    }
+
+    /// Name of the file being written, if recording.
+    pub fn active_file(&self) -> Option<String> {
+        self.status
+            .active
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
+    }
+
+    /// Why recording stopped, if it did.
+    pub fn stopped(&self) -> Option<String> {
+        self.status
+            .stopped
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
+    }
+
+    pub fn dropped(&self) -> u64 {
+        self.status.dropped.load(Ordering::Relaxed)
+    }
+}
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        self.tx = None; // disconnects: the worker drains, finishes the file and exits
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Counts the bytes a file has reached, for rotation by size.
+struct Counting {
+    inner: Box<dyn Sink>,
+    pos: u64,
+    len: Arc<AtomicU64>,
+}
+
+impl Write for Counting {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.pos += n as u64;
+        self.len.fetch_max(self.pos, Ordering::Relaxed);
+        Ok(n)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl Seek for Counting {
+    fn seek(&mut self, to: SeekFrom) -> io::Result<u64> {
+        self.pos = self.inner.seek(to)?;
+        Ok(self.pos)
+    }
+}
+
+struct Open {
+    writer: mcap::Writer<Counting>,
+    channels: [u16; TOPICS.len()],
+    len: Arc<AtomicU64>,
+    opened: Instant,
+    last_flush: Instant,
+    dirty: bool,
+}
+
+struct Worker {
+    config: RecorderConfig,
+    opener: Opener,
+    status: Arc<Status>,
+    file: Option<Open>,
+}
+
+impl Worker {
+    fn run(&mut self, rx: mpsc::Receiver<Rec>) -> Result<(), String> {
+        self.rotate()?;
+        loop {
+            let wait = self
+                .file
+                .as_ref()
+                .map(|f| {
+                    self.config
+                        .flush_every
+                        .saturating_sub(f.last_flush.elapsed())
+                })
+                .unwrap_or(self.config.flush_every);
+            match rx.recv_timeout(wait) {
+                Ok(rec) => self.write(&rec)?,
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
+            self.maintain()?;
+        }
+        if let Some(mut f) = self.file.take() {
+            f.writer
+                .finish()
+                .map_err(|e| chain("finishing log file", &e))?;
+        }
+        *self.status.active.lock().unwrap_or_else(|e| e.into_inner()) = None;
+        Ok(())
+    }
+
+    fn write(&mut self, rec: &Rec) -> Result<(), String> {
+        let f = self.file.as_mut().ok_or("no open log file")?;
+        let idx = TOPICS.iter().position(|t| t.0 == rec.topic).unwrap_or(0);
+        let header = mcap::records::MessageHeader {
+            channel_id: f.channels[idx],
+            sequence: 0,
+            log_time: rec.log_time_ns,
+            publish_time: rec.log_time_ns,
+        };
+        f.writer
+            .write_to_known_channel(&header, &rec.json)
+            .map_err(|e| chain("writing log record", &e))?;
+        f.dirty = true;
+        Ok(())
+    }
+
+    /// Flushes the chunk when due, rotates when the file is too big or too old.
+    fn maintain(&mut self) -> Result<(), String> {
+        let Some(f) = self.file.as_mut() else {
+            return Ok(());
+        };
+        if f.last_flush.elapsed() >= self.config.flush_every {
+            if f.dirty {
+                f.writer
+                    .flush()
+                    .map_err(|e| chain("flushing log file", &e))?;
+                f.dirty = false;
+            }
+            f.last_flush = Instant::now();
+        }
+        if f.len.load(Ordering::Relaxed) >= self.config.max_file_bytes
+            || f.opened.elapsed() >= self.config.max_file_age
+        {
+            self.rotate()?;
+        }
+        Ok(())
+    }
+
+    fn rotate(&mut self) -> Result<(), String> {
+        if let Some(mut old) = self.file.take() {
+            old.writer
+                .finish()
+                .map_err(|e| chain("finishing log file", &e))?;
+        }
+        let stamp = now_ns() / 1_000_000;
+        let mut name = format!("{}-{stamp}.mcap", self.config.prefix);
+        let mut n = 1;
+        while self.config.dir.join(&name).exists() {
+            name = format!("{}-{stamp}-{n}.mcap", self.config.prefix);
+            n += 1;
+        }
+        let path = self.config.dir.join(&name);
+        let sink = (self.opener)(&path).map_err(|e| format!("opening {}: {e}", path.display()))?;
+        let len = Arc::new(AtomicU64::new(0));
+        let counting = Counting {
+            inner: sink,
+            pos: 0,
+            len: len.clone(),
+        };
+        let fail = |e: mcap::McapError| chain(&format!("starting {}", path.display()), &e);
+        let mut writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("")
+            .library("ars-agent")
+            .create(counting)
+            .map_err(fail)?;
+        let mut channels = [0u16; TOPICS.len()];
+        for (i, (_, leaf, schema_name, schema)) in TOPICS.iter().enumerate() {
+            let schema_id = writer
+                .add_schema(schema_name, "jsonschema", schema)
+                .map_err(fail)?;
+            let topic = format!("ars/robot/{}/{leaf}", self.config.prefix);
+            channels[i] = writer
+                .add_channel(schema_id, &topic, "json", &BTreeMap::new())
+                .map_err(fail)?;
+        }
+        *self.status.active.lock().unwrap_or_else(|e| e.into_inner()) = Some(name);
+        let now = Instant::now();
+        self.file = Some(Open {
+            writer,
+            channels,
+            len,
+            opened: now,
+            last_flush: now,
+            dirty: false,
+        });
+        Ok(())
+    }
+}

@@ -1,0 +1,190 @@
+//! `ars/robot/<id>/policy` and `ars/robot/<id>/log`: chunked policy upload (begin, chunk, commit, abort, rollback) and
+//! log listing and chunked fetch. Bytes travel as standard base64 with padding; checksums are lowercase hex SHA-256.
+
+use base64::Engine;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use super::command::{Auth, RefusalCode};
+
+/// Largest decoded chunk in either direction (bytes).
+pub const MAX_CHUNK_BYTES: usize = 256 * 1024;
+
+/// Lowercase hex SHA-256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
+}
+
+/// Lowercase hex of a digest.
+pub fn hex(digest: &[u8]) -> String {
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+pub fn b64_encode(bytes: &[u8]) -> String {
+    base64::engine::general_purpose::STANDARD.encode(bytes)
+}
+
+pub fn b64_decode(text: &str) -> Result<Vec<u8>, String> {
+    base64::engine::general_purpose::STANDARD
+        .decode(text)
+        .map_err(|e| format!("chunk data is not base64: {e}"))
+}
+
+/// A policy operation.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PolicyOp {
+    /// Announces an upload of `size` bytes whose SHA-256 is `sha256`; replaces any unfinished upload.
+    Begin {
+        policy_id: String,
+        size: u64,
+        sha256: String,
+    },
+    /// The bytes at `offset` (which must equal the bytes received so far) with their own SHA-256.
+    Chunk {
+        upload: u64,
+        offset: u64,
+        data: String,
+        sha256: String,
+    },
+    /// Checks size and overall SHA-256, validates the policy file and stages it; the runtime swaps at a tick boundary.
+    Commit {
+        upload: u64,
+    },
+    Abort {
+        upload: u64,
+    },
+    /// Swaps back to the previous policy.
+    Rollback,
+}
+
+/// A policy request; needs the lease.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PolicyRequest {
+    pub v: u32,
+    #[serde(flatten)]
+    pub auth: Auth,
+    pub op: PolicyOp,
+}
+
+/// How a policy operation went.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum PolicyResult {
+    Started {
+        upload: u64,
+        max_chunk: u64,
+    },
+    Received {
+        upload: u64,
+        received: u64,
+    },
+    /// The new policy runs from `tick`; `previous` is kept for rollback.
+    Staged {
+        policy_id: String,
+        previous: String,
+        tick: u64,
+    },
+    Aborted {
+        upload: u64,
+    },
+    RolledBack {
+        policy_id: String,
+        tick: u64,
+    },
+    Refused {
+        code: RefusalCode,
+        reason: String,
+        /// For a chunk at the wrong offset: where the node expects the next one (resume from there).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        expected_offset: Option<u64>,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PolicyReply {
+    pub v: u32,
+    pub seq: u64,
+    pub result: PolicyResult,
+}
+
+/// A log operation; read-only, needs no lease.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LogOp {
+    List,
+    /// Size and whole-file SHA-256 (of the bytes present now, for the file being written).
+    Stat {
+        name: String,
+    },
+    /// Up to `len` (≤ [`MAX_CHUNK_BYTES`]) bytes from `offset`.
+    Fetch {
+        name: String,
+        offset: u64,
+        len: u64,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LogRequest {
+    pub v: u32,
+    pub op: LogOp,
+}
+
+/// One MCAP file in the log directory.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LogFileInfo {
+    pub name: String,
+    pub size: u64,
+    /// Unix time (ms) of the last modification.
+    pub modified_ms: u64,
+    /// True for the file the recorder is writing now.
+    pub active: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum LogResult {
+    Files {
+        files: Vec<LogFileInfo>,
+    },
+    Stat {
+        name: String,
+        size: u64,
+        sha256: String,
+    },
+    Chunk {
+        name: String,
+        offset: u64,
+        data: String,
+        sha256: String,
+        file_size: u64,
+        eof: bool,
+    },
+    Refused {
+        code: RefusalCode,
+        reason: String,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LogReply {
+    pub v: u32,
+    pub result: LogResult,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sha256_and_base64_match_reference_values() {
+        assert_eq!(
+            sha256_hex(b"abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        assert_eq!(b64_encode(b"hello"), "aGVsbG8=");
+        assert_eq!(b64_decode("aGVsbG8="), Ok(b"hello".to_vec()));
+        assert!(b64_decode("a*b").is_err());
+    }
+}

@@ -1,0 +1,324 @@
+//! The node and the client library over real Zenoh sessions on loopback TCP (no scouting): commands, leases, bad
+//! payloads, state and events, liveliness, policy deploy and log pull with resume.
+
+use std::net::TcpListener;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+use agent::client::{Client, ClientError, Presence};
+use agent::fake_link::FakeLink;
+use agent::link::{EventKind, Mode, RobotLink};
+use agent::net_config::NetConfig;
+use agent::node::{Node, NodeConfig};
+use agent::policy::synth::random_mlp;
+use agent::policy::{Controller, PolicyFile, RobotSpec, TrainingMeta};
+use agent::protocol::{CommandResult, ErrorCode, RefusalCode, RobotId, WireCommand};
+
+fn spec() -> RobotSpec {
+    RobotSpec {
+        name: "aidin8".into(),
+        obs_dim: 45,
+        act_dim: 12,
+    }
+}
+
+fn policy_bytes(seed: u64) -> Vec<u8> {
+    let joints = (0..12).map(|i| format!("j{i}")).collect();
+    let actor = random_mlp("actor", &[45, 512, 256, 128, 12], true, seed).expect("valid network");
+    PolicyFile::new(
+        "aidin8",
+        joints,
+        0.1,
+        Controller::single(actor),
+        TrainingMeta::default(),
+    )
+    .and_then(|p| p.to_bytes())
+    .expect("valid policy")
+}
+
+fn endpoint() -> String {
+    let port = TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port");
+    format!("tcp/127.0.0.1:{port}")
+}
+
+fn r1() -> RobotId {
+    RobotId::new("r1").expect("valid id")
+}
+
+async fn start_node(ep: &str, link: Arc<FakeLink>, log_dir: Option<&Path>) -> Node {
+    let mut cfg = NodeConfig::new(r1(), spec(), NetConfig::loopback(&[ep], &[]));
+    cfg.log_dir = log_dir.map(Path::to_path_buf);
+    Node::start(cfg, link).await.expect("node starts")
+}
+
+async fn client(ep: &str, operator: &str) -> Client {
+    let c = Client::connect(&NetConfig::loopback(&[], &[ep]), operator)
+        .await
+        .expect("client connects");
+    for _ in 0..100 {
+        if c.robots().await.is_ok_and(|r| r.contains(&r1())) {
+            return c;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    panic!("robot r1 never appeared to {operator}");
+}
+
+async fn next(w: &mut agent::client::RobotWatch) -> Option<Presence> {
+    tokio::time::timeout(Duration::from_secs(5), w.next())
+        .await
+        .ok()
+        .flatten()
+}
+
+fn refused_code(r: Result<CommandResult, ClientError>) -> RefusalCode {
+    match r {
+        Err(ClientError::Refused { code, .. }) => code,
+        other => panic!("expected a refusal, got {other:?}"),
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn commands_round_trip_with_acks_refusals_and_error_replies() {
+    let ep = endpoint();
+    let link = Arc::new(FakeLink::new("p0"));
+    let node = start_node(&ep, link.clone(), None).await;
+    let ann = client(&ep, "ann").await;
+    let robot = r1();
+    assert_eq!(
+        refused_code(ann.command_ok(&robot, WireCommand::Recover).await),
+        RefusalCode::LeaseRequired
+    );
+    ann.acquire_lease(&robot, Duration::from_secs(5))
+        .await
+        .expect("lease");
+    match ann.command_ok(&robot, WireCommand::Recover).await {
+        Ok(CommandResult::Ack { mode, .. }) => assert_eq!(mode, Mode::Recover),
+        other => panic!("no ack: {other:?}"),
+    }
+    assert_eq!(link.snapshot().mode, Mode::Recover);
+    // Payloads the node cannot decode get error replies and counters, and the node keeps serving.
+    let key = robot.cmd_key();
+    for (payload, want) in [
+        (b"{{{".to_vec(), ErrorCode::Malformed),
+        (
+            br#"{"v":2,"seq":1,"expires_at_ms":1,"operator":"a","command":{"kind":"estop"}}"#
+                .to_vec(),
+            ErrorCode::UnknownVersion,
+        ),
+        (vec![b'x'; 100_000], ErrorCode::Oversized),
+    ] {
+        match ann.request_raw(&key, payload).await {
+            Err(ClientError::Remote(e)) => assert_eq!(e.code, want),
+            other => panic!("expected an error reply, got {other:?}"),
+        }
+    }
+    let c = node.counters();
+    assert_eq!((c.malformed, c.unknown_version, c.oversized), (1, 1, 1));
+    assert_eq!((c.acked, c.refused), (2, 1));
+    assert!(ann.command_ok(&robot, WireCommand::Stand).await.is_ok());
+    ann.close().await.expect("close");
+    node.close().await.expect("close");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn lease_conflict_take_over_event_and_estop_from_anyone() {
+    let ep = endpoint();
+    let link = Arc::new(FakeLink::new("p0"));
+    let node = start_node(&ep, link.clone(), None).await;
+    let (ann, bob) = (client(&ep, "ann").await, client(&ep, "bob").await);
+    let robot = r1();
+    let mut events = ann.subscribe_events(&robot).await.expect("subscribe");
+    ann.acquire_lease(&robot, Duration::from_secs(5))
+        .await
+        .expect("lease");
+    match bob.acquire_lease(&robot, Duration::from_secs(5)).await {
+        Err(ClientError::Refused {
+            code: RefusalCode::LeaseHeld,
+            reason,
+        }) => assert!(reason.contains("ann")),
+        other => panic!("expected lease_held, got {other:?}"),
+    }
+    // E-stop needs no lease.
+    assert!(bob.command_ok(&robot, WireCommand::Estop).await.is_ok());
+    assert_eq!(link.snapshot().mode, Mode::Estop);
+    bob.take_over_lease(&robot, Duration::from_secs(5))
+        .await
+        .expect("take over");
+    assert_eq!(
+        refused_code(ann.command_ok(&robot, WireCommand::Rearm).await),
+        RefusalCode::LeaseHeld
+    );
+    assert!(bob.command_ok(&robot, WireCommand::Rearm).await.is_ok());
+    let mut seen = Vec::new();
+    let wait = tokio::time::timeout(Duration::from_secs(5), async {
+        while let Some(Ok(e)) = events.next().await {
+            seen.push(e.event.clone());
+            if matches!(e.event, EventKind::LeaseTakenOver { .. }) {
+                break;
+            }
+        }
+    });
+    wait.await.expect("take-over event within 5 s");
+    assert!(seen.contains(&EventKind::LeaseTakenOver {
+        from: "ann".into(),
+        to: "bob".into()
+    }));
+    assert!(seen.iter().any(|e| matches!(
+        e,
+        EventKind::ModeChanged {
+            to: Mode::Estop,
+            ..
+        }
+    )));
+    node.close().await.expect("close");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn state_is_published_and_liveliness_tracks_the_robot() {
+    let ep = endpoint();
+    // The client listens and the node connects, so the client outlives the node.
+    let watcher = Client::connect(&NetConfig::loopback(&[&ep], &[]), "watch")
+        .await
+        .expect("client");
+    let mut watch = watcher.watch_robots().await.expect("watch");
+    let link = Arc::new(FakeLink::new("p0"));
+    let cfg = NodeConfig::new(r1(), spec(), NetConfig::loopback(&[], &[&ep]));
+    let node = Node::start(cfg, link).await.expect("node starts");
+    assert_eq!(next(&mut watch).await, Some(Presence::Appeared(r1())));
+    let mut state = watcher.subscribe_state(&r1()).await.expect("subscribe");
+    let a = tokio::time::timeout(Duration::from_secs(5), state.next())
+        .await
+        .expect("state")
+        .expect("open")
+        .expect("decodes");
+    let b = tokio::time::timeout(Duration::from_secs(5), state.next())
+        .await
+        .expect("state")
+        .expect("open")
+        .expect("decodes");
+    assert_eq!(
+        (a.robot.as_str(), a.policy_id.as_str(), a.v),
+        ("r1", "p0", 1)
+    );
+    assert!(b.seq > a.seq && b.state.tick >= a.state.tick);
+    node.close().await.expect("close");
+    assert_eq!(next(&mut watch).await, Some(Presence::Gone(r1())));
+    watcher.close().await.expect("close");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_policy_deploys_in_chunks_a_bad_one_is_refused_and_rollback_works() {
+    let ep = endpoint();
+    let link = Arc::new(FakeLink::new("p0"));
+    let node = start_node(&ep, link.clone(), None).await;
+    let ann = client(&ep, "ann").await;
+    let robot = r1();
+    let good = policy_bytes(3);
+    assert!(
+        good.len() > 2 * agent::protocol::MAX_CHUNK_BYTES,
+        "{} bytes is not a multi-chunk file",
+        good.len()
+    );
+    // Without the lease the upload does not even start.
+    match ann.deploy_policy(&robot, "p1", &good, |_, _| {}).await {
+        Err(ClientError::Refused {
+            code: RefusalCode::LeaseRequired,
+            ..
+        }) => {}
+        other => panic!("expected lease_required, got {other:?}"),
+    }
+    ann.acquire_lease(&robot, Duration::from_secs(10))
+        .await
+        .expect("lease");
+    let mut progress = Vec::new();
+    let staged = ann
+        .deploy_policy(&robot, "p1", &good, |s, t| progress.push((s, t)))
+        .await
+        .expect("deployed");
+    assert_eq!(
+        (staged.policy_id.as_str(), staged.previous.as_str()),
+        ("p1", "p0")
+    );
+    assert!(progress.len() >= 3, "{progress:?}");
+    assert_eq!(
+        progress.last(),
+        Some(&(good.len() as u64, good.len() as u64))
+    );
+    assert_eq!(link.policy_id(), "p1");
+    let mut bad = policy_bytes(4);
+    let n = bad.len();
+    bad[n - 1] ^= 0xff; // breaks the file's own SHA-256 trailer; the transfer itself is intact
+    match ann.deploy_policy(&robot, "p2", &bad, |_, _| {}).await {
+        Err(ClientError::Refused {
+            code: RefusalCode::BadPolicy,
+            ..
+        }) => {}
+        other => panic!("expected bad_policy, got {other:?}"),
+    }
+    assert_eq!(link.policy_id(), "p1");
+    assert_eq!(ann.rollback_policy(&robot).await.expect("rollback").0, "p0");
+    assert_eq!(link.policy_id(), "p0");
+    node.close().await.expect("close");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_log_is_pulled_byte_exact_with_a_resume_in_the_middle() {
+    let ep = endpoint();
+    let logs = tempfile::tempdir().expect("tempdir");
+    let blob: Vec<u8> = (0..700_000u32)
+        .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
+        .collect();
+    std::fs::write(logs.path().join("r1-1.mcap"), &blob).expect("write log");
+    let node = start_node(&ep, Arc::new(FakeLink::new("p0")), Some(logs.path())).await;
+    let ann = client(&ep, "ann").await;
+    let robot = r1();
+    let files = ann.list_logs(&robot).await.expect("list");
+    let old = files
+        .iter()
+        .find(|f| f.name == "r1-1.mcap")
+        .expect("listed");
+    assert_eq!((old.size, old.active), (blob.len() as u64, false));
+    assert!(
+        files.iter().any(|f| f.active),
+        "the recorder's own file is listed as active: {files:?}"
+    );
+    let out = tempfile::tempdir().expect("tempdir");
+    let dest = out.path().join("pulled.mcap");
+    let first = ann
+        .pull_log(&robot, "r1-1.mcap", &dest, |_, _| false)
+        .await
+        .expect("first chunk");
+    assert!(!first.complete && first.size > 0 && first.size < blob.len() as u64);
+    let rest = ann
+        .pull_log(&robot, "r1-1.mcap", &dest, |_, _| true)
+        .await
+        .expect("resumed pull");
+    assert_eq!(
+        (rest.resumed_from, rest.size, rest.complete),
+        (first.size, blob.len() as u64, true)
+    );
+    assert_eq!(std::fs::read(&dest).expect("read"), blob);
+    // A wrong local prefix is caught by the whole-file checksum.
+    let bent = out.path().join("bent.mcap");
+    std::fs::write(&bent, [blob[0] ^ 1]).expect("write");
+    assert!(matches!(
+        ann.pull_log(&robot, "r1-1.mcap", &bent, |_, _| true).await,
+        Err(ClientError::Checksum(_))
+    ));
+    match ann
+        .pull_log(&robot, "../etc.mcap", &dest, |_, _| true)
+        .await
+    {
+        Err(ClientError::Refused {
+            code: RefusalCode::InvalidArgument,
+            ..
+        }) => {}
+        other => panic!("expected invalid_argument, got {other:?}"),
+    }
+    node.close().await.expect("close");
+}
