@@ -3,7 +3,7 @@
 //! | code | meaning |
 //! |------|---------|
 //! | 0 | done; every robot acked |
-//! | 1 | internal error (a bug, or the local machine failed: disk, terminal) |
+//! | 1 | internal error (a bug, a protocol mismatch, or the local machine failed: disk, terminal) |
 //! | 2 | usage: bad arguments, out-of-range disturbance values (nothing was sent) |
 //! | 3 | refused: the robot answered with a refusal (reason on stderr); for deploys, any robot refused |
 //! | 4 | unreachable: unknown robot, timeout, link closed, no network client |
@@ -32,9 +32,13 @@ impl Exit {
     /// The exit code a link error maps to.
     pub fn of(e: &LinkError) -> Exit {
         match e {
-            LinkError::UnknownRobot(_) | LinkError::Timeout { .. } | LinkError::Closed => {
-                Exit::Unreachable
-            }
+            LinkError::UnknownRobot(_)
+            | LinkError::Timeout { .. }
+            | LinkError::Closed
+            | LinkError::Network(_) => Exit::Unreachable,
+            LinkError::Refused { .. } => Exit::Refused,
+            LinkError::Corrupt { .. } => Exit::BadData,
+            LinkError::Protocol { .. } => Exit::Internal,
             LinkError::NoSuchLog { .. } => Exit::Usage,
             LinkError::Checksum { .. } | LinkError::BadPolicy { .. } => Exit::BadData,
             LinkError::Io { .. } => Exit::Internal,

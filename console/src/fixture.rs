@@ -55,8 +55,8 @@ impl FixtureFleet {
                 simulated: i % 5 != 4,
                 mode: Mode::Recover,
                 pose: Pose::Upright,
-                policy_id: "ars-mini12-v3".into(),
-                previous_policy: Some("ars-mini12-v2".into()),
+                policy_id: "ars-aidin8-v3".into(),
+                previous_policy: Some("ars-aidin8-v2".into()),
                 next_auto_fall: 3.0 + (i as f64 * 1.7) % AUTO_FALL_PERIOD_S,
                 missed: 0,
             })
@@ -391,6 +391,6 @@ mod tests {
         assert_eq!(f.rollback("r01"), Some(Reply::Ack));
         out.clear();
         f.tick(0.0, &mut out);
-        assert_eq!(states(&out)[0].policy_id, "ars-mini12-v3");
+        assert_eq!(states(&out)[0].policy_id, "ars-aidin8-v3");
     }
 }

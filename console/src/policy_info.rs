@@ -5,12 +5,13 @@ use std::path::{Path, PathBuf};
 
 use agent::policy::{Kind, PolicyError, PolicyFile, RobotSpec};
 
-/// The robot the console deploys to by default (`sim/robots/mini12.toml`: 12 joints, 45 observations).
+/// The robot the console deploys to by default: the shipped `sim/robots/aidin8.toml` (12 joints, 45
+/// observations), the robot the agent binary and `console demo` run.
 pub fn default_spec() -> RobotSpec {
     RobotSpec {
-        name: "mini12".into(),
-        obs_dim: 9 + 3 * crate::messages::NUM_JOINTS,
-        act_dim: crate::messages::NUM_JOINTS,
+        name: "aidin8".into(),
+        obs_dim: sim::OBS_DIM,
+        act_dim: sim::ACTION_DIM,
     }
 }
 
@@ -97,7 +98,7 @@ mod tests {
         assert_eq!(s.eval_success, Some(0.93));
         assert_eq!(s.networks, ["actor: 45-16-12"]);
         let other = RobotSpec {
-            name: "aidin8".into(),
+            name: "mini12".into(),
             ..spec
         };
         assert!(

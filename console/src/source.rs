@@ -1,5 +1,5 @@
 //! The seam between the console and the robots: `FleetLink`. The app and the scriptable subcommands talk only to
-//! this trait; `FixtureLink` implements it for tests and `--fixture`, the Zenoh client implements it for real.
+//! this trait; `FixtureLink` implements it for tests and `--fixture`, `ZenohLink` (the agent's Zenoh client) for real.
 
 use std::future::Future;
 use std::path::{Path, PathBuf};
@@ -35,6 +35,18 @@ pub enum LinkError {
     },
     #[error("policy {path}: {reason}")]
     BadPolicy { path: PathBuf, reason: String },
+    /// A request the robot refused where the seam has no `Reply` (e.g. a log list on a robot that records none).
+    #[error("robot {robot} refused: {reason}")]
+    Refused { robot: String, reason: String },
+    /// A pulled file that failed its checksum (the partial file is discarded).
+    #[error("{path}: {reason}")]
+    Corrupt { path: PathBuf, reason: String },
+    /// The network session could not be opened or failed.
+    #[error("network: {0}")]
+    Network(String),
+    /// The robot answered something this console does not understand (a version mismatch or a bug).
+    #[error("robot {robot}: protocol error: {message}")]
+    Protocol { robot: String, message: String },
 }
 
 /// Everything the console needs from the fleet. Requests are futures so that the UI runs each one as a task and

@@ -37,7 +37,7 @@ fn sample(robot: &str, mode: Mode, height: f32, upright: bool) -> StateSample {
     StateSample {
         robot: robot.into(),
         mode,
-        policy_id: "ars-mini12-v3".into(),
+        policy_id: "ars-aidin8-v3".into(),
         base_height: height,
         roll: if upright { 0.0 } else { 3.1 },
         pitch: 0.0,
@@ -304,7 +304,7 @@ fn deploy_panel_shows_policy_metadata_and_choices() {
     let text = render(&app, 130, 40);
     for needle in [
         "run-2026-12",
-        "mini12",
+        "aidin8",
         "obs 45 → act 12",
         "actor: 45-16-12",
         "success 93.0 %",

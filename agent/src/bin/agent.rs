@@ -1,0 +1,168 @@
+//! The on-robot agent: joins the Zenoh network as `ars/robot/<id>/…`, publishes state and events, answers commands,
+//! policy deploys and log pulls, and records MCAP logs.
+//!
+//! `--backend sim` runs the control thread on the simulated robot paced to wall-clock time (the default);
+//! `--backend fake` is a `FakeLink` (mode logic and policy slots, no physics) for exercising the network side.
+//! Ctrl-C closes the node cleanly: the liveliness token goes and the MCAP file is finished.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::{Context, Result};
+use clap::{Parser, ValueEnum};
+
+use agent::fake_link::FakeLink;
+use agent::link::RobotLink;
+use agent::net_config::NetConfig;
+use agent::node::{Node, NodeConfig};
+use agent::policy::{PolicyFile, RobotSpec};
+use agent::protocol::RobotId;
+use agent::robot::{Clock, SimBackend, SimBackendConfig};
+use agent::runtime::{Runtime, RuntimeConfig};
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum Backend {
+    /// The simulated robot: the real control thread on `sim`, paced to wall-clock time.
+    Sim,
+    /// No robot: a fake runtime for exercising the network side.
+    Fake,
+}
+
+#[derive(Parser, Debug)]
+#[command(about = "ARS on-robot agent")]
+struct Args {
+    /// Robot id: 1..=64 of [A-Za-z0-9_-].
+    #[arg(long)]
+    robot_id: String,
+    #[arg(long, value_enum, default_value = "sim")]
+    backend: Backend,
+    /// Policy file to start with (validated against the robot before anything starts); default: the shipped
+    /// policy under policies/ when there is one.
+    #[arg(long)]
+    policy: Option<PathBuf>,
+    /// Robot description (TOML beside its URDF).
+    #[arg(long, default_value_os_t = sim::Robot::shipped_dir().join("aidin8.toml"))]
+    robot: PathBuf,
+    /// Start recovering by itself when a fall is detected.
+    #[arg(long)]
+    auto_recover: bool,
+    /// Zenoh json5 config (mode, endpoints, TLS, ACL); --listen/--connect override its endpoints.
+    #[arg(long)]
+    zenoh_config: Option<PathBuf>,
+    /// Endpoint to listen on (repeatable), e.g. tcp/127.0.0.1:7447.
+    #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+    listen: Vec<String>,
+    /// Endpoint to connect to (repeatable).
+    #[arg(long)]
+    connect: Vec<String>,
+    /// Directory for MCAP logs; none records nothing.
+    #[arg(long)]
+    log_dir: Option<PathBuf>,
+    /// State publication rate (Hz).
+    #[arg(long, default_value_t = 50.0)]
+    state_hz: f64,
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let robot = RobotId::new(args.robot_id.clone()).context("--robot-id")?;
+    let model = Arc::new(
+        sim::Robot::load(&args.robot)
+            .with_context(|| format!("loading the robot {}", args.robot.display()))?,
+    );
+    let spec = RobotSpec {
+        name: model.name().to_string(),
+        obs_dim: sim::OBS_DIM,
+        act_dim: sim::ACTION_DIM,
+    };
+    let shipped = shipped_policy();
+    let policy = match args.policy.as_ref().or(shipped.as_ref()) {
+        Some(path) => {
+            let file = PolicyFile::load(path, &spec)
+                .with_context(|| format!("policy {}", path.display()))?;
+            let id = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "policy".into());
+            Some((id, file))
+        }
+        None => None,
+    };
+    // The runtime must outlive the node: it is dropped (and its thread joined) after the node closes.
+    let mut runtime = None;
+    let link: Arc<dyn RobotLink> = match args.backend {
+        Backend::Fake => Arc::new(FakeLink::new(
+            policy.as_ref().map_or("none".into(), |(id, _)| id.clone()),
+        )),
+        Backend::Sim => {
+            let backend = SimBackend::new(
+                model.clone(),
+                SimBackendConfig {
+                    clock: Clock::Wall,
+                    ..Default::default()
+                },
+            )
+            .map_err(anyhow::Error::msg)
+            .context("starting the simulated robot")?;
+            let cfg = RuntimeConfig {
+                auto_recover: args.auto_recover,
+                ..Default::default()
+            };
+            let (rt, handle) = Runtime::spawn(Box::new(backend), policy, cfg)
+                .context("starting the control thread")?;
+            runtime = Some(rt);
+            Arc::new(handle)
+        }
+    };
+    let net = NetConfig {
+        file: args.zenoh_config.clone(),
+        mode: None,
+        listen: args.listen.clone(),
+        connect: args.connect.clone(),
+    };
+    let mut config = NodeConfig::new(robot.clone(), spec, net);
+    config.state_hz = args.state_hz;
+    config.log_dir = args.log_dir.clone();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("starting tokio")?;
+    rt.block_on(async move {
+        let node = Node::start(config, link)
+            .await
+            .context("starting the node")?;
+        eprintln!("agent {robot}: up");
+        // Until Ctrl-C (or SIGTERM); a `kill -9` still leaves an MCAP file readable up to its last flush (≤ 1 s).
+        let (tx, rx) = std::sync::mpsc::channel();
+        ctrlc::set_handler(move || {
+            let _ = tx.send(());
+        })
+        .context("installing the Ctrl-C handler")?;
+        tokio::task::spawn_blocking(move || rx.recv())
+            .await
+            .context("waiting for Ctrl-C")?
+            .ok();
+        node.close().await.context("closing the node")?;
+        eprintln!("agent {robot}: closed");
+        Ok::<(), anyhow::Error>(())
+    })?;
+    if let Some(rt) = runtime {
+        let report = rt.shutdown().context("stopping the control thread")?;
+        eprintln!(
+            "control loop: {} ticks, period p50 {:.0} µs p99 {:.0} µs max {:.0} µs, {} missed deadlines",
+            report.ticks,
+            report.stats.p50_us,
+            report.stats.p99_us,
+            report.stats.max_us,
+            report.stats.missed_deadlines
+        );
+    }
+    Ok(())
+}
+
+/// The policy a fresh clone runs: `policies/ars.arspol` in the workspace, when it is there.
+fn shipped_policy() -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../policies/ars.arspol");
+    p.exists().then_some(p)
+}
