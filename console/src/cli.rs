@@ -20,6 +20,21 @@ pub struct Cli {
     /// Seconds to wait for a robot's answer.
     #[arg(long, global = true, default_value_t = 3.0, value_parser = positive_secs)]
     pub timeout: f64,
+    /// Zenoh endpoint of an agent or router to connect to (repeatable); the default is the agent binary's
+    /// default listen endpoint.
+    #[arg(
+        long,
+        global = true,
+        value_name = "ENDPOINT",
+        default_value = "tcp/127.0.0.1:7447"
+    )]
+    pub connect: Vec<String>,
+    /// Zenoh json5 config (mode, endpoints, TLS); --connect overrides its connect endpoints.
+    #[arg(long, global = true, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+    /// Operator name the robots see as the lease holder.
+    #[arg(long, global = true, default_value = "console", value_parser = operator)]
+    pub operator: String,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -85,6 +100,8 @@ pub enum Command {
     },
     /// Swap back to the previous policy on one robot or all.
     Rollback { target: String },
+    /// N simulated agents in this process on loopback, and the TUI on top (or a headless run).
+    Demo(DemoArgs),
     /// Print a robot's state as it streams (one line per sample).
     Watch {
         robot: String,
@@ -105,6 +122,29 @@ pub struct UiArgs {
     /// Pre-filled policy path in the deploy panel.
     #[arg(long, default_value = "")]
     pub policy: String,
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Simulated robots (ids r1..rN).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u16).range(1..=50))]
+    pub robots: u16,
+    /// No TUI: run for --seconds, print a fleet summary, exit 0 if every robot was online.
+    #[arg(long)]
+    pub headless: bool,
+    /// How long a headless run lasts.
+    #[arg(long, default_value_t = 5.0, value_parser = positive_secs)]
+    pub seconds: f64,
+    /// Where the agents record MCAP logs (one folder per robot); default: a folder under the system temp dir.
+    #[arg(long)]
+    pub record_dir: Option<PathBuf>,
+    /// Robots start recovering by themselves when they fall.
+    #[arg(long)]
+    pub auto_recover: bool,
+    /// `--policy` here is also the policy the agents run; default: policies/ars.arspol, else the newest
+    /// runs/*/policy.arspol, else none.
+    #[command(flatten)]
+    pub ui: UiArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -157,6 +197,15 @@ fn positive_secs(s: &str) -> Result<f64, String> {
     }
 }
 
+fn operator(s: &str) -> Result<String, String> {
+    let ok = (1..=64).contains(&s.chars().count()) && s.chars().all(|c| !c.is_control());
+    if ok {
+        Ok(s.to_string())
+    } else {
+        Err(format!("need 1..=64 printable characters, got {s:?}"))
+    }
+}
+
 fn fps(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if (1.0..=120.0).contains(&v) => Ok(v),
@@ -205,6 +254,20 @@ mod tests {
             Exit::Ok
         );
         assert_eq!(code(&["ui", "--fixture", "50"]), Exit::Ok);
+        assert_eq!(
+            code(&[
+                "--connect",
+                "tcp/10.0.0.2:7447",
+                "--operator",
+                "ann",
+                "fleet"
+            ]),
+            Exit::Ok
+        );
+        assert_eq!(
+            code(&["demo", "--headless", "--robots", "2", "--seconds", "2"]),
+            Exit::Ok
+        );
         assert_eq!(code(&["--help"]), Exit::Ok);
     }
 
@@ -220,5 +283,7 @@ mod tests {
         assert_eq!(code(&["--fixture", "9999", "fleet"]), Exit::Usage);
         assert_eq!(code(&["ui", "--fps", "0"]), Exit::Usage);
         assert_eq!(code(&["logs", "pull", "r01"]), Exit::Usage);
+        assert_eq!(code(&["demo", "--robots", "0"]), Exit::Usage);
+        assert_eq!(code(&["--operator", "", "fleet"]), Exit::Usage);
     }
 }

@@ -31,6 +31,10 @@ pub async fn run<L: FleetLink>(
 ) -> Exit {
     let result = match cmd {
         Command::Ui(_) => Err((Exit::Usage, "ui is not a scriptable command".to_string())),
+        Command::Demo(_) => Err((
+            Exit::Usage,
+            "demo runs its own fleet; it is not a scriptable command".to_string(),
+        )),
         Command::Fleet { json } => fleet(&*link, timeout.min(FLEET_LISTEN), *json, out).await,
         Command::Cmd { robot, verb } => {
             let command = match verb {

@@ -30,17 +30,11 @@ pub enum DemoError {
     #[error("loading the robot description: {0}")]
     Robot(#[from] sim::SimError),
     #[error("policy {path}: {source}")]
-    Policy {
-        path: PathBuf,
-        source: PolicyError,
-    },
+    Policy { path: PathBuf, source: PolicyError },
     #[error("simulated robot {robot}: {reason}")]
     Backend { robot: String, reason: String },
     #[error("control thread of {robot}: {source}")]
-    Runtime {
-        robot: String,
-        source: RuntimeError,
-    },
+    Runtime { robot: String, source: RuntimeError },
     #[error("node {robot}: {source}")]
     Node { robot: String, source: NodeError },
     #[error("no free loopback port: {0}")]
@@ -226,11 +220,14 @@ impl DemoFleet {
             ..RuntimeConfig::default()
         };
         let (runtime, handle) =
-            Runtime::spawn(Box::new(backend), policy, cfg).map_err(|source| DemoError::Runtime {
-                robot: id.into(),
-                source,
+            Runtime::spawn(Box::new(backend), policy, cfg).map_err(|source| {
+                DemoError::Runtime {
+                    robot: id.into(),
+                    source,
+                }
             })?;
-        let robot = RobotId::new(id.to_string()).map_err(|e| DemoError::Id(id.into(), e.to_string()))?;
+        let robot =
+            RobotId::new(id.to_string()).map_err(|e| DemoError::Id(id.into(), e.to_string()))?;
         let handle = Arc::new(handle);
         let mut last = None;
         // A port picked free can be taken before the node binds it; another one is tried then.
@@ -347,7 +344,11 @@ async fn observe(
         Some(p) => format!("{} ({})", p.path.display(), p.origin),
         None => "none found: recover will be refused".into(),
     };
-    writeln!(out, "demo: {} simulated robots, policy {policy}", fleet.agents.len())?;
+    writeln!(
+        out,
+        "demo: {} simulated robots, policy {policy}",
+        fleet.agents.len()
+    )?;
     writeln!(
         out,
         "{:<6} {:<8} {:<16} {:>7} {:<8} {:>7}",
@@ -403,10 +404,7 @@ mod tests {
         );
         assert!(std::fs::create_dir_all(dir.join("policies")).is_ok());
         assert!(std::fs::write(dir.join("policies/ars.arspol"), b"z").is_ok());
-        assert_eq!(
-            find_policy(&roots).map(|f| f.origin),
-            Some("shipped")
-        );
+        assert_eq!(find_policy(&roots).map(|f| f.origin), Some("shipped"));
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -1,15 +1,18 @@
 //! The operators' terminal: a ratatui app that shows the fleet, triggers recovery, kicks simulated robots, pulls
 //! logs and deploys policies, plus scriptable subcommands. Everything talks to the robots through the
-//! [`source::FleetLink`] seam: [`fixture_link::FixtureLink`] for tests and `--fixture`, the agent's Zenoh client
-//! for real robots.
+//! [`source::FleetLink`] seam: [`fixture_link::FixtureLink`] for tests and `--fixture`,
+//! [`zenoh_link::ZenohLink`] (the agent's Zenoh client library) for real robots.
 //!
 //! Layout: `messages` (what crosses the seam), `model`/`history`/`fleet` (the console's view of the fleet),
 //! `keys` → `app` + `panel_keys` (state machine over `panels`) → `views` (drawing), `runtime` (the tokio
-//! loop), `cli`/`commands` (scriptable subcommands, exit codes in `exit_code`).
+//! loop), `cli`/`commands` (scriptable subcommands, exit codes in `exit_code`). The network side:
+//! `zenoh_link` (leases, subscriptions, transfers) over `wire_map` (wire messages ↔ seam types); `demo` runs
+//! N simulated agents (the agent's Runtime + Node) in-process for `console demo`.
 
 pub mod app;
 pub mod cli;
 pub mod commands;
+pub mod demo;
 pub mod disturb_form;
 pub mod exit_code;
 pub mod fixture;
@@ -27,6 +30,8 @@ pub mod runtime;
 pub mod source;
 pub mod terminal;
 pub mod views;
+pub mod wire_map;
+pub mod zenoh_link;
 
 #[cfg(test)]
 mod app_tests;

@@ -160,7 +160,10 @@ mod tests {
         // 30° about y.
         let a = 30f32.to_radians() / 2.0;
         let (r, p) = roll_pitch([a.cos(), 0.0, a.sin(), 0.0]);
-        assert!(r.abs() < 1e-5 && (p - 30f32.to_radians()).abs() < 1e-5, "{r} {p}");
+        assert!(
+            r.abs() < 1e-5 && (p - 30f32.to_radians()).abs() < 1e-5,
+            "{r} {p}"
+        );
     }
 
     #[test]
@@ -238,7 +241,13 @@ mod tests {
                 timeout: Duration::from_millis(300),
             },
         );
-        assert!(matches!(t, LinkError::Timeout { timeout_ms: 300, .. }));
+        assert!(matches!(
+            t,
+            LinkError::Timeout {
+                timeout_ms: 300,
+                ..
+            }
+        ));
         let r = link_error(
             "r1",
             ClientError::Refused {

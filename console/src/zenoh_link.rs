@@ -183,9 +183,11 @@ impl ZenohLink {
 impl Inner {
     /// A valid id of a robot that is alive (waiting up to the timeout for it to be discovered).
     async fn alive_id(&self, robot: &str) -> Result<RobotId, LinkError> {
-        let id = RobotId::new(robot.to_string()).map_err(|_| LinkError::UnknownRobot(robot.into()))?;
+        let id =
+            RobotId::new(robot.to_string()).map_err(|_| LinkError::UnknownRobot(robot.into()))?;
         let mut rx = self.alive.subscribe();
-        let found = tokio::time::timeout(self.opts.timeout, rx.wait_for(|s| s.contains(robot))).await;
+        let found =
+            tokio::time::timeout(self.opts.timeout, rx.wait_for(|s| s.contains(robot))).await;
         match found {
             Ok(Ok(_)) => Ok(id),
             _ => Err(LinkError::UnknownRobot(robot.into())),
@@ -193,11 +195,17 @@ impl Inner {
     }
 
     fn note_latency(&self, robot: &str, since: Instant) {
-        lock(&self.meta).entry(robot.to_string()).or_default().latency = Some(since.elapsed());
+        lock(&self.meta)
+            .entry(robot.to_string())
+            .or_default()
+            .latency = Some(since.elapsed());
     }
 
     fn extras(&self, robot: &RobotId) -> StateExtras {
-        let meta = lock(&self.meta).get(robot.as_str()).cloned().unwrap_or_default();
+        let meta = lock(&self.meta)
+            .get(robot.as_str())
+            .cloned()
+            .unwrap_or_default();
         let ours = self
             .client
             .lease(robot)
@@ -240,9 +248,11 @@ impl Inner {
         match self.client.acquire_lease(id, self.opts.lease_ttl).await {
             Ok(_) => {
                 self.note_latency(id.as_str(), start);
-                let beat =
-                    self.client
-                        .spawn_heartbeat(id.clone(), self.opts.lease_ttl, self.opts.heartbeat);
+                let beat = self.client.spawn_heartbeat(
+                    id.clone(),
+                    self.opts.lease_ttl,
+                    self.opts.heartbeat,
+                );
                 if let Some(old) = lock(&self.heartbeats).insert(id.to_string(), beat) {
                     old.abort();
                 }
@@ -256,7 +266,11 @@ impl Inner {
         }
     }
 
-    async fn command_once(&self, id: &RobotId, wire: &WireCommand) -> Result<CommandResult, LinkError> {
+    async fn command_once(
+        &self,
+        id: &RobotId,
+        wire: &WireCommand,
+    ) -> Result<CommandResult, LinkError> {
         let start = Instant::now();
         let reply = self
             .client
@@ -319,7 +333,15 @@ impl Inner {
         };
         let mut out = Vec::with_capacity(files.len());
         for f in files {
-            match self.log(&id, LogOp::Stat { name: f.name.clone() }).await? {
+            match self
+                .log(
+                    &id,
+                    LogOp::Stat {
+                        name: f.name.clone(),
+                    },
+                )
+                .await?
+            {
                 LogResult::Stat { size, sha256, .. } => out.push(LogEntry {
                     name: f.name,
                     bytes: size,
@@ -408,7 +430,8 @@ impl Inner {
             DeployTargets::One(id) => vec![id.clone()],
             DeployTargets::All => {
                 let mut rx = self.alive.subscribe();
-                let _ = tokio::time::timeout(self.opts.timeout, rx.wait_for(|s| !s.is_empty())).await;
+                let _ =
+                    tokio::time::timeout(self.opts.timeout, rx.wait_for(|s| !s.is_empty())).await;
                 let ids: Vec<String> = rx.borrow().iter().cloned().collect();
                 ids
             }
@@ -420,12 +443,21 @@ impl Inner {
         order
     }
 
-    async fn deploy_one(&self, robot: &str, policy_id: &str, bytes: &[u8]) -> Result<Reply, LinkError> {
+    async fn deploy_one(
+        &self,
+        robot: &str,
+        policy_id: &str,
+        bytes: &[u8],
+    ) -> Result<Reply, LinkError> {
         let id = self.alive_id(robot).await?;
         if let Some(why) = self.ensure_lease(&id).await? {
             return Ok(Reply::Refused(why));
         }
-        match self.client.deploy_policy(&id, policy_id, bytes, |_, _| {}).await {
+        match self
+            .client
+            .deploy_policy(&id, policy_id, bytes, |_, _| {})
+            .await
+        {
             Ok(_) => Ok(Reply::Ack),
             Err(ClientError::Refused { reason, .. }) => Ok(Reply::Refused(reason)),
             Err(e) => Err(wire_map::link_error(robot, e)),
@@ -464,7 +496,13 @@ impl Inner {
                     }
                     let tasks = self.clone().follow(id.clone(), tx.clone());
                     per_robot.insert(id.to_string(), tasks);
-                    if tx.send(Update::Appeared { robot: id.to_string() }).await.is_err() {
+                    if tx
+                        .send(Update::Appeared {
+                            robot: id.to_string(),
+                        })
+                        .await
+                        .is_err()
+                    {
                         break;
                     }
                 }
@@ -472,7 +510,13 @@ impl Inner {
                     for t in per_robot.remove(id.as_str()).unwrap_or_default() {
                         t.abort();
                     }
-                    if tx.send(Update::Gone { robot: id.to_string() }).await.is_err() {
+                    if tx
+                        .send(Update::Gone {
+                            robot: id.to_string(),
+                        })
+                        .await
+                        .is_err()
+                    {
                         break;
                     }
                 }
@@ -514,7 +558,10 @@ impl Inner {
                         me.drop_lease(id2.as_str());
                     }
                     let holder = (*to != me.opts.operator).then(|| to.clone());
-                    lock(&me.meta).entry(id2.to_string()).or_default().other_holder = holder;
+                    lock(&me.meta)
+                        .entry(id2.to_string())
+                        .or_default()
+                        .other_holder = holder;
                 }
                 if tx.send(Update::Event(wire_map::event(&msg))).await.is_err() {
                     return;
@@ -586,7 +633,8 @@ impl FleetLink for ZenohLink {
             reason,
         };
         // Validated here first, so a file every robot would reject is never sent.
-        let summary = PolicySummary::load(policy, &inner.opts.spec).map_err(|e| bad(e.to_string()))?;
+        let summary =
+            PolicySummary::load(policy, &inner.opts.spec).map_err(|e| bad(e.to_string()))?;
         let bytes = std::fs::read(policy).map_err(|e| bad(e.to_string()))?;
         let single = matches!(targets, DeployTargets::One(_)) && canary.is_none();
         let order = inner.targets(&targets, canary).await;
