@@ -116,6 +116,19 @@ mod tests {
     }
 
     #[test]
+    fn the_warm_start_falls_linearly_and_bad_ones_are_refused() {
+        let cpu = Preset::resolve("cpu").unwrap();
+        let w = cpu.warm_start.expect("cpu has a warm start");
+        assert_eq!(w.beta_at(0), Some(w.beta));
+        assert!((w.beta_at(w.iterations / 2).unwrap() - w.beta / 2.0).abs() < 1e-6);
+        assert_eq!(w.beta_at(w.iterations), None);
+        let base = "num_envs = 4\niterations = 1\ncheckpoint_every = 1\n[warm_start]\n";
+        assert!(Preset::parse(&format!("{base}beta = 0.0\niterations = 5"), "t").is_err());
+        assert!(Preset::parse(&format!("{base}beta = 1.0\niterations = 0"), "t").is_err());
+        assert!(Preset::parse(&format!("{base}beta = 1.0\niterations = 5"), "t").is_ok());
+    }
+
+    #[test]
     fn bad_presets_are_refused() {
         assert!(Preset::parse("num_envs = 0\niterations = 1\ncheckpoint_every = 1", "t").is_err());
         assert!(Preset::parse(
