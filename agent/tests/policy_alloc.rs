@@ -70,7 +70,7 @@ fn act_allocates_nothing_for_single_and_hierarchical() {
     let obs: Vec<f32> = (0..45).map(|i| (i as f32 * 0.7).sin()).collect();
     let mut action = vec![0.0; 12];
     for mut controller in [single, hierarchical] {
-        for kernel in [Kernel::Portable, Kernel::Avx2Fma] {
+        for kernel in Kernel::ALL {
             if !controller.set_kernel(kernel) {
                 continue;
             }

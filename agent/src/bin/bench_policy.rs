@@ -1,10 +1,11 @@
 //! Benchmark of batch-1 policy inference on one core: µs per `Controller::act` (median over many runs after
 //! warm-up) for the paper's 45-512-256-128-12 actor and for the hierarchical baseline (selector + one of 2 skills),
-//! for each kernel this CPU has, against two floors measured in the same run: the arithmetic floor
-//! (MACs / peak FMA rate of a register-only loop) and the weight-streaming floor (weight bytes / rate of a
-//! sequential read of a buffer the size of the weights, from cache).
+//! for each kernel this CPU has, against two floors measured in the same run with the kernel's own vector width
+//! (AVX-512 for the AVX-512 kernel, AVX2 for the others): the arithmetic floor (MACs / peak FMA rate of a
+//! register-only loop) and the weight-streaming floor (weight bytes / rate of a sequential read of a buffer the size
+//! of the weights, from cache).
 //!
-//! `cargo run --release -p agent --bin bench_policy`
+//! `cargo run --release -p agent --no-default-features --bin bench_policy`
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -83,13 +84,50 @@ fn best_seconds(repeats: usize, mut f: impl FnMut()) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// Peak f32 multiply-accumulates per second: 12 independent AVX2 FMA chains on registers (2 FMA pipes × latency 4
-/// need 8).
+/// The floors of one instruction set, so each kernel is compared with what its own vector width allows.
+#[derive(Clone, Copy)]
+struct Floors {
+    /// Peak f32 multiply-accumulates per second on registers.
+    peak_macs_per_s: f64,
+    /// Sequential read rate (bytes/s) of a cached buffer the size of one network's weights (L2 here).
+    read_bytes_per_s: f64,
+    /// The same for a 16 KiB buffer (L1), printed to show the L2 rate is a cache limit, not a loop limit.
+    l1_bytes_per_s: f64,
+}
+
+/// Measures the floors with `fma` (iterations -> result; 12 chains of `lanes`-wide FMAs) and `read` (8 load-add
+/// chains over a buffer).
+fn measure_floors(
+    lanes: usize,
+    weight_bytes: usize,
+    fma: impl Fn(u64) -> f32,
+    read: impl Fn(&[f32]) -> f32,
+) -> Floors {
+    let iterations = 100_000;
+    let seconds = best_seconds(200, || {
+        black_box(fma(black_box(iterations)));
+    });
+    let rate = |bytes: usize| {
+        let buffer = vec![1.0_f32; bytes / 4];
+        bytes as f64
+            / best_seconds(300, || {
+                black_box(read(black_box(&buffer)));
+            })
+    };
+    Floors {
+        peak_macs_per_s: (iterations as usize * 12 * lanes) as f64 / seconds,
+        read_bytes_per_s: rate(weight_bytes),
+        l1_bytes_per_s: rate(16 << 10),
+    }
+}
+
+/// AVX2 floors: 12 independent FMA chains (2 FMA pipes × latency 4 need 8), 8 independent 32-byte load-add chains so
+/// the read is bound by cache bandwidth, not by add latency.
 #[cfg(target_arch = "x86_64")]
-fn peak_macs_per_s() -> Option<f64> {
+fn avx2_floors(weight_bytes: usize) -> Option<Floors> {
+    use std::arch::x86_64::*;
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn fma_loop(iterations: u64) -> f32 {
-        use std::arch::x86_64::*;
+    fn fma_loop(iterations: u64) -> f32 {
         let m = _mm256_set1_ps(black_box(0.999_9));
         let a = _mm256_set1_ps(black_box(1e-4));
         let mut acc = [_mm256_set1_ps(1.0); 12];
@@ -98,61 +136,89 @@ fn peak_macs_per_s() -> Option<f64> {
                 *v = _mm256_fmadd_ps(*v, m, a);
             }
         }
-        let mut sum = _mm256_setzero_ps();
-        for v in acc {
-            sum = _mm256_add_ps(sum, v);
-        }
-        _mm256_cvtss_f32(sum)
+        _mm256_cvtss_f32(
+            acc.iter()
+                .fold(_mm256_setzero_ps(), |s, &v| _mm256_add_ps(s, v)),
+        )
     }
-    if !Kernel::Avx2Fma.is_available() {
-        return None;
-    }
-    let iterations = 100_000;
-    // SAFETY: AVX2 and FMA checked above.
-    let seconds = best_seconds(200, || {
-        black_box(unsafe { fma_loop(black_box(iterations)) });
-    });
-    Some((iterations * 12 * 8) as f64 / seconds)
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-fn peak_macs_per_s() -> Option<f64> {
-    None
-}
-
-/// Sequential read rate (bytes/s) of an already cached buffer of `bytes`: 8 independent AVX2 load-add chains,
-/// so the loop is bound by cache bandwidth, not by add latency.
-#[cfg(target_arch = "x86_64")]
-fn read_bytes_per_s(bytes: usize) -> Option<f64> {
     #[target_feature(enable = "avx2")]
-    unsafe fn read(buffer: &[f32]) -> f32 {
-        use std::arch::x86_64::*;
+    fn read(buffer: &[f32]) -> f32 {
         let mut acc = [_mm256_setzero_ps(); 8];
         for chunk in buffer.chunks_exact(64) {
             for (k, v) in acc.iter_mut().enumerate() {
                 // SAFETY: 8·k + 8 <= 64 = chunk length.
-                *v = _mm256_add_ps(*v, _mm256_loadu_ps(chunk.as_ptr().add(8 * k)));
+                *v = _mm256_add_ps(*v, unsafe { _mm256_loadu_ps(chunk.as_ptr().add(8 * k)) });
             }
         }
-        let mut sum = _mm256_setzero_ps();
-        for v in acc {
-            sum = _mm256_add_ps(sum, v);
-        }
-        _mm256_cvtss_f32(sum)
+        _mm256_cvtss_f32(
+            acc.iter()
+                .fold(_mm256_setzero_ps(), |s, &v| _mm256_add_ps(s, v)),
+        )
     }
     if !Kernel::Avx2Fma.is_available() {
         return None;
     }
-    let buffer = vec![1.0_f32; bytes / 4];
-    // SAFETY: AVX2 checked above.
-    let seconds = best_seconds(300, || {
-        black_box(unsafe { read(black_box(&buffer)) });
-    });
-    Some(bytes as f64 / seconds)
+    // SAFETY (both closures): AVX2 and FMA checked above.
+    Some(measure_floors(
+        8,
+        weight_bytes,
+        |n| unsafe { fma_loop(n) },
+        |b| unsafe { read(b) },
+    ))
+}
+
+/// AVX-512 floors: as the AVX2 ones with 16-lane FMAs and 64-byte loads (one cache line each).
+#[cfg(target_arch = "x86_64")]
+fn avx512_floors(weight_bytes: usize) -> Option<Floors> {
+    use std::arch::x86_64::*;
+    #[target_feature(enable = "avx512f")]
+    fn fma_loop(iterations: u64) -> f32 {
+        let m = _mm512_set1_ps(black_box(0.999_9));
+        let a = _mm512_set1_ps(black_box(1e-4));
+        let mut acc = [_mm512_set1_ps(1.0); 12];
+        for _ in 0..iterations {
+            for v in &mut acc {
+                *v = _mm512_fmadd_ps(*v, m, a);
+            }
+        }
+        _mm512_reduce_add_ps(
+            acc.iter()
+                .fold(_mm512_setzero_ps(), |s, &v| _mm512_add_ps(s, v)),
+        )
+    }
+    #[target_feature(enable = "avx512f")]
+    fn read(buffer: &[f32]) -> f32 {
+        let mut acc = [_mm512_setzero_ps(); 8];
+        for chunk in buffer.chunks_exact(128) {
+            for (k, v) in acc.iter_mut().enumerate() {
+                // SAFETY: 16·k + 16 <= 128 = chunk length.
+                *v = _mm512_add_ps(*v, unsafe { _mm512_loadu_ps(chunk.as_ptr().add(16 * k)) });
+            }
+        }
+        _mm512_reduce_add_ps(
+            acc.iter()
+                .fold(_mm512_setzero_ps(), |s, &v| _mm512_add_ps(s, v)),
+        )
+    }
+    if !Kernel::Avx512.is_available() {
+        return None;
+    }
+    // SAFETY (both closures): AVX-512F checked above.
+    Some(measure_floors(
+        16,
+        weight_bytes,
+        |n| unsafe { fma_loop(n) },
+        |b| unsafe { read(b) },
+    ))
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-fn read_bytes_per_s(_bytes: usize) -> Option<f64> {
+fn avx2_floors(_weight_bytes: usize) -> Option<Floors> {
+    None
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn avx512_floors(_weight_bytes: usize) -> Option<Floors> {
     None
 }
 
@@ -182,24 +248,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "timer overhead (median of an empty timed region): {:.0} ns, included in the timings",
         timer_overhead_ns()
     );
-    let peak = peak_macs_per_s();
-    let l1_rate = read_bytes_per_s(16 << 10);
-    let read_rate = read_bytes_per_s(single_bytes);
-    match (peak, l1_rate, read_rate) {
-        (Some(p), Some(l1), Some(r)) => {
-            println!(
-                "peak FMA rate (AVX2, registers only): {:.1} G MAC/s",
-                p / 1e9
-            );
-            println!(
-                "cached read: 16 KiB (L1) {:.1} GB/s, {} KiB (weights' size, L2) {:.1} GB/s",
-                l1 / 1e9,
+    let isa_floors = [
+        ("AVX-512", avx512_floors(single_bytes)),
+        ("AVX2", avx2_floors(single_bytes)),
+    ];
+    for (isa, floors) in isa_floors {
+        match floors {
+            Some(f) => println!(
+                "{isa} floors: peak FMA (registers only) {:.1} G MAC/s; cached read 16 KiB (L1) {:.1} GB/s, \
+                 {} KiB (weights' size, L2) {:.1} GB/s",
+                f.peak_macs_per_s / 1e9,
+                f.l1_bytes_per_s / 1e9,
                 single_bytes / 1024,
-                r / 1e9
-            );
+                f.read_bytes_per_s / 1e9
+            ),
+            None => println!("{isa} floors not measured: this CPU lacks {isa}"),
         }
-        _ => println!("floors not measured: they use AVX2+FMA, which this CPU lacks"),
     }
+    // Each kernel against the floors of its own vector width; the portable one (SSE2 on baseline x86-64) is held to
+    // the AVX2 floors, which are lower than its own.
+    let floors_of = |kernel: Kernel| match kernel {
+        Kernel::Avx512 => isa_floors[0].1,
+        Kernel::Avx2Fma | Kernel::Portable => isa_floors[1].1,
+    };
     let evict = vec![1.0_f32; 2 << 20]; // 8 MiB > L2: the weights come back from L3, as after a busy control tick
 
     for (name, controller, nets) in [
@@ -208,26 +279,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ] {
         let macs = controller.macs_per_act();
         let bytes = weight_bytes(controller, nets);
-        let compute_floor = peak.map(|p| macs as f64 / p * 1e6);
-        let stream_floor = read_rate.map(|r| bytes as f64 / r * 1e6);
         println!();
         println!(
             "{name}: {macs} MACs and {} KiB of weights per act",
             bytes / 1024
         );
-        if let (Some(c), Some(m)) = (compute_floor, stream_floor) {
-            println!("  floors: arithmetic {c:.2} us (MACs / peak FMA), weight streaming {m:.2} us (bytes / L2 read rate)");
-        }
-        for kernel in [Kernel::Avx2Fma, Kernel::Portable] {
+        for kernel in Kernel::ALL {
             let mut c = controller.clone();
             if !c.set_kernel(kernel) {
                 println!("  {kernel:?}: not available on this CPU");
                 continue;
             }
+            let floors = floors_of(kernel);
+            let compute_floor = floors.map(|f| macs as f64 / f.peak_macs_per_s * 1e6);
+            let stream_floor = floors.map(|f| bytes as f64 / f.read_bytes_per_s * 1e6);
+            if let (Some(c), Some(m)) = (compute_floor, stream_floor) {
+                println!("  {kernel:?} floors: arithmetic {c:.2} us (MACs / peak FMA), weight streaming {m:.2} us (bytes / L2 read rate)");
+            }
             for (label, evict) in [("warm", None), ("L2-cold", Some(&evict[..]))] {
                 let s = time_act(&c, evict);
                 println!(
-                    "  {:<16} median {:6.2} us (p10 {:.2}, p99 {:.2}){}{}",
+                    "  {:<17} median {:6.2} us (p10 {:.2}, p99 {:.2}){}{}",
                     format!("{kernel:?} {label}:"),
                     s.median_us,
                     s.p10_us,

@@ -1,4 +1,5 @@
-//! Inference tests: both kernels against a naive f64 reference, kernel agreement, and the hierarchical choice.
+//! Inference tests: every available kernel against a naive f64 reference, kernel agreement, and the hierarchical
+//! choice.
 
 use super::synth::{random_hierarchical, random_mlp, SplitMix64};
 use super::*;
@@ -42,7 +43,7 @@ fn reference(mlp: &Mlp, obs: &[f32]) -> Vec<f64> {
 }
 
 fn kernels() -> Vec<Kernel> {
-    [Kernel::Portable, Kernel::Avx2Fma]
+    Kernel::ALL
         .into_iter()
         .filter(|k| k.is_available())
         .collect()
@@ -128,28 +129,47 @@ fn hierarchical_matches_f64_reference_on_random_inputs() {
 }
 
 #[test]
-fn avx2_and_portable_kernels_agree() {
-    if !Kernel::Avx2Fma.is_available() {
-        eprintln!("CPU lacks AVX2+FMA: only the portable kernel exists here, nothing to compare");
+fn simd_kernels_agree_with_portable() {
+    let fast: Vec<Kernel> = kernels()
+        .into_iter()
+        .filter(|&k| k != Kernel::Portable)
+        .collect();
+    if fast.is_empty() {
+        eprintln!("CPU lacks AVX2+FMA and AVX-512F: only the portable kernel exists here, nothing to compare");
         return;
     }
-    for widths in [&[45, 512, 256, 128, 12][..], &[45, 31, 65, 12], &[1, 1]] {
+    for widths in [
+        &[45, 512, 256, 128, 12][..],
+        &[45, 31, 65, 12],
+        &[1, 1],
+        &[6, 17, 3],
+    ] {
         let mut controller =
             Controller::single(random_mlp("actor", widths, true, 3).expect("valid"));
         let mut scratch = controller.scratch();
         let mut rng = SplitMix64::new(77);
         for _ in 0..50 {
             let obs = random_obs(&mut rng, widths[0], 4.0);
-            let mut fast = vec![0.0; controller.act_dim()];
-            let mut portable = fast.clone();
-            assert!(controller.set_kernel(Kernel::Avx2Fma));
-            controller.act(&obs, &mut scratch, &mut fast);
+            let mut portable = vec![0.0; controller.act_dim()];
             assert!(controller.set_kernel(Kernel::Portable));
             controller.act(&obs, &mut scratch, &mut portable);
             let want: Vec<f64> = portable.iter().map(|&v| v as f64).collect();
-            assert_close(&fast, &want, &format!("avx2 vs portable {widths:?}"));
+            for &kernel in &fast {
+                let mut got = vec![0.0; controller.act_dim()];
+                assert!(controller.set_kernel(kernel));
+                controller.act(&obs, &mut scratch, &mut got);
+                assert_close(&got, &want, &format!("{kernel:?} vs portable {widths:?}"));
+            }
         }
     }
+}
+
+#[test]
+fn detected_kernel_is_the_controllers_default_and_runs() {
+    let controller =
+        Controller::single(random_mlp("actor", &[45, 64, 12], true, 8).expect("valid"));
+    assert_eq!(controller.kernel(), Kernel::detect());
+    assert!(controller.kernel().is_available());
 }
 
 /// Selector logit k = obs[k] (identity rows), skill k outputs the constant k + 1: the chosen skill is the index of

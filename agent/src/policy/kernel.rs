@@ -1,5 +1,6 @@
-//! Dense-layer kernels for batch-1 inference: a panel weight layout and two matrix-vector kernels over it, an AVX2+FMA
-//! one chosen at run time and a portable one that LLVM vectorises for baseline x86-64 (SSE2) or any other target.
+//! Dense-layer kernels for batch-1 inference: a panel weight layout and three matrix-vector kernels over it, AVX-512
+//! and AVX2+FMA ones chosen at run time (the AVX-512 one lives in `kernel_avx512.rs`) and a portable one that LLVM
+//! vectorises for baseline x86-64 (SSE2) or any other target.
 //!
 //! Layout: outputs are grouped into panels of [`PANEL`] (zero-padded at the end); inside a panel, for each input `i`
 //! the `PANEL` weights `W[p·PANEL + j][i]` are contiguous and 64-byte aligned. So `y_panel += W_panel[i] · x[i]` is a
@@ -25,16 +26,20 @@ pub enum Kernel {
     Portable,
     /// `std::arch` AVX2 + FMA, used only where the CPU reports both at run time.
     Avx2Fma,
+    /// `std::arch` AVX-512F (which includes FMA on 512-bit vectors), used only where the CPU reports it at run time.
+    Avx512,
 }
 
 impl Kernel {
+    /// Every kernel, fastest first; [`Kernel::is_available`] says which this CPU runs.
+    pub const ALL: [Kernel; 3] = [Kernel::Avx512, Kernel::Avx2Fma, Kernel::Portable];
+
     /// The fastest kernel this CPU supports.
     pub fn detect() -> Kernel {
-        if Kernel::Avx2Fma.is_available() {
-            Kernel::Avx2Fma
-        } else {
-            Kernel::Portable
-        }
+        Kernel::ALL
+            .into_iter()
+            .find(|k| k.is_available())
+            .unwrap_or(Kernel::Portable)
     }
 
     /// Whether this CPU can run the kernel.
@@ -43,8 +48,10 @@ impl Kernel {
             Kernel::Portable => true,
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx2Fma => is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"),
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => is_x86_feature_detected!("avx512f"),
             #[cfg(not(target_arch = "x86_64"))]
-            Kernel::Avx2Fma => false,
+            Kernel::Avx2Fma | Kernel::Avx512 => false,
         }
     }
 }
@@ -111,6 +118,18 @@ impl PackedLayer {
         &as_floats(&self.bias)[..self.n_out]
     }
 
+    #[cfg(target_arch = "x86_64")]
+    /// All packed weights (`padded_width(n_out) · n_in` floats, panel after panel), 64-byte aligned.
+    pub(super) fn packed_weights(&self) -> &[f32] {
+        as_floats(&self.weights)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    /// Bias zero-padded to `padded_width(n_out)` floats, 64-byte aligned.
+    pub(super) fn packed_bias(&self) -> &[f32] {
+        as_floats(&self.bias)
+    }
+
     /// `y[..padded_width(n_out)] = W x + b`, then ELU if `elu`; padding lanes come out as zero.
     /// Panics if `x` is shorter than `n_in` or `y` shorter than the padded width (scratch sized by the controller).
     pub(crate) fn forward(&self, kernel: Kernel, x: &[f32], y: &mut [f32], elu: bool) {
@@ -121,6 +140,11 @@ impl PackedLayer {
         );
         let (x, y) = (&x[..self.n_in], &mut y[..padded]);
         match kernel {
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 if Kernel::Avx512.is_available() => {
+                // SAFETY: the CPU supports AVX-512F (checked just above); lengths were checked above.
+                unsafe { super::kernel_avx512::forward_avx512(self, x, y, elu) }
+            }
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx2Fma if Kernel::Avx2Fma.is_available() => {
                 // SAFETY: the CPU supports AVX2 and FMA (checked just above); lengths were checked above.
@@ -245,14 +269,12 @@ mod tests {
     }
 
     #[test]
-    fn both_kernels_compute_the_affine_map_and_zero_the_padding() {
-        for (n_in, n_out) in [(1, 1), (2, 5), (45, 64), (7, 33), (128, 12)] {
+    fn every_kernel_computes_the_affine_map_and_zeroes_the_padding() {
+        // n_in 128, 1, 2, 3 leave remainders 0-3 of the AVX-512 kernel's 4-row step; n_out 1, 5, 12, 33 pad.
+        for (n_in, n_out) in [(1, 1), (2, 5), (3, 16), (45, 64), (7, 33), (128, 12)] {
             let (w, b, packed) = layer(n_in, n_out);
             let x: Vec<f32> = (0..n_in).map(|i| (i as f32 * 0.37).sin()).collect();
-            for kernel in [Kernel::Portable, Kernel::Avx2Fma]
-                .into_iter()
-                .filter(|k| k.is_available())
-            {
+            for kernel in Kernel::ALL.into_iter().filter(|k| k.is_available()) {
                 let mut y = vec![f32::NAN; padded_width(n_out)];
                 packed.forward(kernel, &x, &mut y, false);
                 for o in 0..n_out {
@@ -271,6 +293,17 @@ mod tests {
                     "{kernel:?}: padding not zero"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn detect_picks_the_first_available_of_all() {
+        let first = Kernel::ALL.into_iter().find(|k| k.is_available());
+        assert_eq!(Some(Kernel::detect()), first);
+        assert!(Kernel::Portable.is_available());
+        #[cfg(target_arch = "x86_64")]
+        if is_x86_feature_detected!("avx512f") {
+            assert_eq!(Kernel::detect(), Kernel::Avx512);
         }
     }
 }

@@ -12,6 +12,8 @@ pub mod format;
 mod header;
 mod header_checks;
 mod kernel;
+#[cfg(target_arch = "x86_64")]
+mod kernel_avx512;
 mod meta;
 mod mlp;
 pub mod synth;
