@@ -55,6 +55,8 @@ pub struct PpoConfig {
     pub minibatches: usize,
     pub entropy_coef: f32,
     pub value_coef: f32,
+    /// Weight of the clipped surrogate; 0 leaves the imitation term alone to train the actor (ImitationNet).
+    pub surrogate_coef: f32,
     /// Global L2 norm over all parameters' gradients.
     pub max_grad_norm: f32,
     /// Steps per env per iteration.
@@ -84,6 +86,7 @@ impl Default for PpoConfig {
             minibatches: 4,
             entropy_coef: 0.01,
             value_coef: 1.0,
+            surrogate_coef: 1.0,
             max_grad_norm: 1.0,
             horizon: 24,
             normalize_obs: true,
@@ -125,6 +128,9 @@ impl PpoConfig {
         }
         if !(0.0..=1.0).contains(&self.lambda) {
             return bad("lambda", "must be in [0, 1]");
+        }
+        if !(self.surrogate_coef >= 0.0 && self.surrogate_coef.is_finite()) {
+            return bad("surrogate_coef", "must be a finite number >= 0");
         }
         if !(self.clip > 0.0 && self.clip.is_finite()) {
             return bad("clip", "must be positive");

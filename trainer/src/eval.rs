@@ -25,6 +25,30 @@ pub struct EvalConfig {
     /// evaluated on the starts it was trained for.
     #[serde(default)]
     pub starts: InitConfig,
+    /// The kick test (paper Fig. 3): this disturbance at `at` seconds; `end_up_rate` is then the measure.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kick: Option<KickTest>,
+}
+
+/// A disturbance part-way through each episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct KickTest {
+    pub at: f32,
+    pub disturbance: sim::Disturbance,
+}
+
+impl KickTest {
+    /// A sideways impulse at the base, 1 s in: 90 N·s is Δv ≈ 1.5 m/s on 60 kg, enough to knock the robot over.
+    pub fn sideways(impulse: f32) -> Self {
+        Self {
+            at: 1.0,
+            disturbance: sim::Disturbance::Impulse {
+                impulse: [0.0, impulse, 0.0],
+                point: [0.0, 0.0, 0.0],
+                duration: 0.05,
+            },
+        }
+    }
 }
 
 impl Default for EvalConfig {
@@ -37,6 +61,7 @@ impl Default for EvalConfig {
             terrain: TerrainConfig::Flat,
             seed: 1_000_000,
             starts: InitConfig::default(),
+            kick: None,
         }
     }
 }
@@ -76,6 +101,12 @@ pub struct EvalReport {
     pub sigma_joint_acceleration: f64,
     pub sigma_action_rate_per_joint: [f64; NUM_JOINTS],
     pub sigma_joint_acceleration_per_joint: [f64; NUM_JOINTS],
+    /// Share of episodes whose base is above the success height for the last `hold` seconds.
+    #[serde(default)]
+    pub end_up_rate: f64,
+    /// Share of (step, leg) pairs with |τ_hip − τ_knee| above the hip motor's limit (paper Fig. 9).
+    #[serde(default)]
+    pub hip_limit_exceeded: f64,
 }
 
 /// Running first and second moments, per joint.
@@ -128,6 +159,9 @@ impl Moments {
 
 struct Episode {
     recovered_at: Option<f32>,
+    ended_up: bool,
+    hip_exceeded: u64,
+    leg_steps: u64,
     action_rate: Moments,
     qdd: Moments,
 }
@@ -154,7 +188,16 @@ fn run_episode(
     let h = robot.success_height();
     let (mut above_since, mut recovered_at) = (None, None);
     let (mut action_rate, mut qdd) = (Moments::default(), Moments::default());
+    let kick_step = cfg.kick.as_ref().map(|k| (k.at / dt).round() as usize);
+    let hip_limit = robot.actuators().hip_torque_limit;
+    let (mut hip_exceeded, mut leg_steps, mut last_k) = (0u64, 0u64, 0usize);
     for k in 0..steps {
+        if kick_step == Some(k) {
+            if let Some(kick) = &cfg.kick {
+                kick.disturbance.apply(env.world_mut());
+            }
+        }
+        last_k = k;
         env.observe(&mut obs);
         controller.act(&obs, &mut scratch, &mut action);
         let a = sim::action::clip_action(&action);
@@ -166,6 +209,11 @@ fn run_episode(
             break;
         }
         qdd.add(&env.state().qdd);
+        let tau = &env.state().tau;
+        hip_exceeded += (0..sim::NUM_LEGS)
+            .filter(|l| (tau[3 * l + 1] - tau[3 * l + 2]).abs() > hip_limit)
+            .count() as u64;
+        leg_steps += sim::NUM_LEGS as u64;
         if env.state().height > h {
             let since = *above_since.get_or_insert(k);
             if recovered_at.is_none()
@@ -178,8 +226,12 @@ fn run_episode(
             above_since = None;
         }
     }
+    let ended_up = above_since.is_some_and(|since| last_k + 1 - since >= hold_steps);
     Episode {
         recovered_at,
+        ended_up,
+        hip_exceeded,
+        leg_steps,
         action_rate,
         qdd,
     }
@@ -228,6 +280,10 @@ pub fn evaluate(controller: &Controller, robot: Arc<Robot>, cfg: &EvalConfig) ->
         sigma_joint_acceleration: qdd.overall(),
         sigma_action_rate_per_joint: ar.per_joint(),
         sigma_joint_acceleration_per_joint: qdd.per_joint(),
+        end_up_rate: episodes.iter().filter(|e| e.ended_up).count() as f64
+            / cfg.episodes.max(1) as f64,
+        hip_limit_exceeded: episodes.iter().map(|e| e.hip_exceeded).sum::<u64>() as f64
+            / episodes.iter().map(|e| e.leg_steps).sum::<u64>().max(1) as f64,
     }
 }
 
@@ -240,8 +296,10 @@ impl EvalReport {
              init                 {:?}\n\
              success (>{:.2} s hold within {:.1} s)  {}/{} = {:.1} %\n\
              time to recover (s)  mean {:.2}  p50 {:.2}  p90 {:.2}\n\
+             up at the end        {:.1} %\n\
              σ action rate        {:.4}\n\
-             σ joint accel        {:.2} rad/s²\n",
+             σ joint accel        {:.2} rad/s²\n\
+             hip limit exceeded   {:.2} % of leg-steps\n",
             self.config.episodes,
             self.config.init,
             self.config.hold,
@@ -252,8 +310,10 @@ impl EvalReport {
             t.mean,
             t.p50,
             t.p90,
+            100.0 * self.end_up_rate,
             self.sigma_action_rate,
-            self.sigma_joint_acceleration
+            self.sigma_joint_acceleration,
+            100.0 * self.hip_limit_exceeded
         )
     }
 }
@@ -278,13 +338,27 @@ mod tests {
             &cfg,
         );
         assert_eq!(good.successes, 6, "{}", good.table());
+        assert_eq!(good.end_up_rate, 1.0);
         assert!(good.time_to_recover_s.p90 < 0.1);
+        // A hard sideways kick knocks the stiff posture tracker over: it ends down.
+        let kicked = evaluate(
+            &crate::scripted::pose_tracker("stand", robot.standing(), 10.0),
+            robot.clone(),
+            &EvalConfig {
+                window: 3.0,
+                kick: Some(KickTest::sideways(400.0)),
+                ..cfg.clone()
+            },
+        );
+        assert!(kicked.end_up_rate < 0.5, "{}", kicked.table());
         let drops = EvalConfig {
             init: InitKind::RandomDrop,
             ..cfg
         };
         let bad = evaluate(&crate::scripted::limp(), robot, &drops);
         assert_eq!(bad.successes, 0, "{}", bad.table());
+        assert_eq!(bad.end_up_rate, 0.0);
+        assert_eq!(bad.hip_limit_exceeded, 0.0, "a limp robot makes no torque");
         assert_eq!(
             bad.sigma_action_rate, 0.0,
             "a constant policy has no action rate"

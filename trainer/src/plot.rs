@@ -119,15 +119,20 @@ pub fn smooth(values: &[Option<f64>], window: usize) -> Vec<Option<f64>> {
 }
 
 /// Draws every panel for every run into one PNG.
+/// Makes "sans-serif" the embedded font for every chart drawn after it (`out` names the chart in the error).
+pub fn use_embedded_font(out: &Path) -> Result<(), PlotError> {
+    register_font("sans-serif", FontStyle::Normal, FONT).map_err(|_| PlotError::Draw {
+        path: out.to_path_buf(),
+        reason: "the embedded font does not parse".into(),
+    })
+}
+
 pub fn plot(runs: &[Curves], out: &Path, window: usize) -> Result<(), PlotError> {
     let draw_err = |e: &dyn std::fmt::Display| PlotError::Draw {
         path: out.to_path_buf(),
         reason: e.to_string(),
     };
-    register_font("sans-serif", FontStyle::Normal, FONT).map_err(|_| PlotError::Draw {
-        path: out.to_path_buf(),
-        reason: "the embedded font does not parse".into(),
-    })?;
+    use_embedded_font(out)?;
     let (cols, rows) = (4, PANELS.len().div_ceil(4));
     let root = BitMapBackend::new(out, (420 * cols as u32, 300 * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| draw_err(&e))?;

@@ -21,6 +21,9 @@ pub struct Preset {
     /// Imitate a scripted reference for the first iterations (none: pure PPO, as the paper trains its skills).
     #[serde(default)]
     pub warm_start: Option<WarmStart>,
+    /// Stage sizes for `trainer pipeline` (none: the preset only trains single runs).
+    #[serde(default)]
+    pub pipeline: Option<crate::pipeline::PipelineSizes>,
 }
 
 /// A warm start: for the first `iterations`, the loss gets β·‖π_ref(s) − π(s)‖² with β falling linearly from
@@ -90,6 +93,9 @@ impl Preset {
                     w.beta, w.iterations
                 )));
             }
+        }
+        if let Some(sizes) = &p.pipeline {
+            sizes.validate().map_err(invalid)?;
         }
         if p.iterations == 0 || p.checkpoint_every == 0 {
             return Err(invalid(

@@ -3,6 +3,11 @@
 //! Base height: the paper prints r_h = 1 if h < h_des with a positive weight, which would pay the robot for staying
 //! low. We read it as the reward for having reached the height: r_h = 1 if h ≥ h_des (h_des defaults to the robot's
 //! success height, 0.55 m for aidin8).
+//!
+//! Weights are per second, as in legged_gym/rsl_rl: a step's reward is Δt·Σ wᵢ rᵢ with Δt the policy period (0.01 s).
+//! A uniform scale leaves the optimal policy unchanged, but it keeps returns, and so the critic's targets, of order 1–10:
+//! unscaled (≈ 2.5 per step, returns ≈ 500) the value loss was ≈ 300, its gradient swamped the actor's under the global
+//! norm clip of 1.0, and the 0.2 value clip let the critic move 0.2 per update towards targets hundreds away.
 
 use serde::{Deserialize, Serialize};
 use sim::pd::Actuators;
@@ -118,7 +123,12 @@ impl Weights {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Terms {
     pub values: [f32; 8],
+    /// Base tilted less than [`UPRIGHT_TILT`]: opens the posture terms of an upright-gated reward.
+    pub upright: bool,
 }
+
+/// Tilt below which the robot counts as upright, for gated rewards and success (30°).
+pub const UPRIGHT_TILT: f32 = 30.0 * std::f32::consts::PI / 180.0;
 
 /// What a reward needs besides the state: the task's target posture and thresholds.
 #[derive(Clone, Debug)]
@@ -129,6 +139,10 @@ pub struct RewardSpec {
     pub h_des: f32,
     pub velocity_limit: f32,
     pub hip_limit: f32,
+    /// The policy period Δt that turns per-second weights into a per-step reward.
+    pub dt: f32,
+    /// SingleNet's staged reward (Smith et al.): the joint-position and base-height terms count only once upright.
+    pub upright_gate: bool,
 }
 
 impl RewardSpec {
@@ -138,6 +152,7 @@ impl RewardSpec {
         alpha: f32,
         h_des: f32,
         act: &Actuators,
+        dt: f32,
     ) -> Self {
         Self {
             weights,
@@ -146,6 +161,8 @@ impl RewardSpec {
             h_des,
             velocity_limit: act.velocity_limit,
             hip_limit: act.hip_torque_limit,
+            dt,
+            upright_gate: false,
         }
     }
 
@@ -161,17 +178,23 @@ impl RewardSpec {
                 joint_acceleration(&s.qdd),
                 hip_torque_limit(&s.tau, self.hip_limit),
             ],
+            upright: s.is_upright(UPRIGHT_TILT),
         }
     }
 
-    /// r = Σ wᵢ rᵢ.
+    /// r = Δt·Σ wᵢ rᵢ (without the posture terms while an upright-gated robot is not upright).
     pub fn total(&self, t: &Terms) -> f32 {
-        self.weights
+        let closed = self.upright_gate && !t.upright;
+        let sum: f32 = self
+            .weights
             .as_array()
             .iter()
             .zip(&t.values)
-            .map(|(w, r)| w * r)
-            .sum()
+            .enumerate()
+            .filter(|(i, _)| !(closed && (*i == 0 || *i == 2)))
+            .map(|(_, (w, r))| w * r)
+            .sum();
+        self.dt * sum
     }
 }
 
@@ -257,6 +280,7 @@ mod tests {
         };
         let t = Terms {
             values: [3.0, 4.0, 0.0, 1e4, 4.0, 0.0, 1e6, 1.0],
+            upright: true,
         };
         let spec = RewardSpec {
             weights: w,
@@ -265,7 +289,20 @@ mod tests {
             h_des: 0.55,
             velocity_limit: 10.0,
             hip_limit: 89.8,
+            dt: 0.01,
+            upright_gate: false,
         };
-        assert!((spec.total(&t) - (3.0 - 20.0 - 0.1 - 0.1 - 1.0 - 1.0)).abs() < 1e-5);
+        assert!((spec.total(&t) - 0.01 * (3.0 - 20.0 - 0.1 - 0.1 - 1.0 - 1.0)).abs() < 1e-6);
+        // Gated (SingleNet): while not upright only orientation and the regularisers count.
+        let gated = RewardSpec {
+            upright_gate: true,
+            ..spec.clone()
+        };
+        assert_eq!(gated.total(&t), spec.total(&t));
+        let fallen = Terms {
+            upright: false,
+            values: [3.0, 4.0, 1.0, 1e4, 4.0, 0.0, 1e6, 1.0],
+        };
+        assert!((gated.total(&fallen) - 0.01 * (-20.0 - 0.1 - 0.1 - 1.0 - 1.0)).abs() < 1e-6);
     }
 }

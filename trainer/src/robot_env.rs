@@ -35,7 +35,7 @@ impl RobotEnv {
         threads: usize,
     ) -> Result<Self, SimError> {
         env.init = task.init.clone();
-        let spec = task.reward_spec(&robot);
+        let spec = task.reward_spec(&robot, env.policy_dt());
         let success_height = robot.success_height();
         let mut inner = sim::VecEnv::new(robot, env, num_envs, seed, threads)?;
         inner.stagger_episodes();
@@ -85,7 +85,7 @@ impl VecEnv for RobotEnv {
     ) {
         let spec = &self.spec;
         let h_up = self.success_height;
-        let max_tilt = 30f32.to_radians();
+        let max_tilt = crate::reward::UPRIGHT_TILT;
         self.inner
             .step(actions, self.buffers.step_buffers(), |env, a, x| {
                 let s = env.state();

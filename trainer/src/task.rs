@@ -25,6 +25,9 @@ pub struct TaskConfig {
     #[serde(default)]
     pub h_des: Option<f32>,
     pub weights: Weights,
+    /// Count the joint-position and base-height terms only once upright (SingleNet's staged reward).
+    #[serde(default)]
+    pub upright_gate: bool,
     /// The initial-state mix; fields left out keep their defaults.
     #[serde(default)]
     pub init: InitConfig,
@@ -43,7 +46,7 @@ pub enum TaskError {
     },
     #[error("invalid task {path}: {message}")]
     Invalid { path: String, message: String },
-    #[error("unknown task {0:?}: built-in tasks are standup and selfright, or give a path to a TOML file")]
+    #[error("unknown task {0:?}: built-in tasks are standup, selfright, ars, selector and singlenet, or give a path to a TOML file")]
     Unknown(String),
 }
 
@@ -53,6 +56,9 @@ impl TaskConfig {
         match name_or_path {
             "standup" => Self::parse(include_str!("../tasks/standup.toml"), "standup"),
             "selfright" => Self::parse(include_str!("../tasks/selfright.toml"), "selfright"),
+            "ars" => Self::parse(include_str!("../tasks/ars.toml"), "ars"),
+            "selector" => Self::parse(include_str!("../tasks/selector.toml"), "selector"),
+            "singlenet" => Self::parse(include_str!("../tasks/singlenet.toml"), "singlenet"),
             p if Path::new(p).exists() => {
                 let text = std::fs::read_to_string(p).map_err(|source| TaskError::Io {
                     path: p.to_string(),
@@ -94,14 +100,18 @@ impl TaskConfig {
         }
     }
 
-    pub fn reward_spec(&self, robot: &Robot) -> RewardSpec {
-        RewardSpec::new(
+    /// The reward on `robot` for a policy stepping every `dt` seconds.
+    pub fn reward_spec(&self, robot: &Robot, dt: f32) -> RewardSpec {
+        let mut spec = RewardSpec::new(
             self.weights.clone(),
             self.q_task(robot),
             self.kernel_alpha,
             self.h_des.unwrap_or(robot.success_height()),
             robot.actuators(),
-        )
+            dt,
+        );
+        spec.upright_gate = self.upright_gate;
+        spec
     }
 }
 
@@ -122,6 +132,15 @@ mod tests {
         assert_eq!(r.weights.joint_position, 8.0);
         assert_eq!(r.posture, Posture::Sitting);
         assert_eq!(r.init.p_random_drop, 1.0);
+        let ars = TaskConfig::resolve("ars").unwrap();
+        assert_eq!(ars.weights, s.weights);
+        assert!(ars.init.p_random_drop > 0.5);
+        let sel = TaskConfig::resolve("selector").unwrap();
+        assert_eq!(sel.weights.joint_position, 0.0);
+        assert_eq!(sel.weights.orientation, -5.0);
+        let single = TaskConfig::resolve("singlenet").unwrap();
+        assert!(single.upright_gate && !ars.upright_gate);
+        assert_eq!(single.weights, s.weights);
     }
 
     #[test]
@@ -138,7 +157,7 @@ mod tests {
             .replace("posture = \"standing\"", "posture = \"lying\"");
         assert!(TaskConfig::parse(&text, "t").is_err());
         let text =
-            include_str!("../tasks/standup.toml").replace("p_standing = 0.1", "p_standing = -1.0");
+            include_str!("../tasks/standup.toml").replace("p_standing = 0.2", "p_standing = -1.0");
         assert!(TaskConfig::parse(&text, "t").is_err());
     }
 }

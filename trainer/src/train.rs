@@ -4,13 +4,15 @@
 use crate::checkpoint::CheckpointError;
 use crate::eval::{evaluate, EvalConfig, EvalReport};
 use crate::imitation::ControllerTeacher;
-use crate::policy_io::single_policy;
+use crate::policy_io::{single_policy, to_mlp};
 use crate::preset::{Preset, PresetError};
 use crate::robot_env::RobotEnv;
 use crate::scripted::pose_tracker;
+use crate::selector_env::{SelectorEnv, SelectorEnvError};
 use crate::task::{TaskConfig, TaskError};
+use crate::vec_env::VecEnv;
 use crate::{Ppo, PpoError};
-use agent::policy::{PolicyError, TrainingMeta};
+use agent::policy::{Controller, Mlp, PolicyError, PolicyFile, TrainingMeta};
 use serde::{Deserialize, Serialize};
 use sim::{InitKind, Robot};
 use std::io::Write;
@@ -42,6 +44,10 @@ pub enum TrainError {
     Exists(PathBuf),
     #[error("--resume: {0} holds no checkpoint")]
     NothingToResume(PathBuf),
+    #[error(transparent)]
+    Selector(#[from] SelectorEnvError),
+    #[error("a skill of the selector must be a single network")]
+    SkillNotSingle,
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> TrainError + '_ {
@@ -61,6 +67,43 @@ pub struct TrainArgs {
     pub robot: Arc<Robot>,
     /// Episodes of the final evaluation (0 skips it).
     pub eval_episodes: usize,
+}
+
+/// One PPO run, resolved: what `trainer train` builds from its arguments and what each pipeline stage is.
+pub struct Stage {
+    pub task: TaskConfig,
+    pub preset: Preset,
+    /// How the preset was named, for the summary.
+    pub preset_label: String,
+    pub seed: u64,
+    pub out: PathBuf,
+    pub resume: bool,
+    pub iterations: Option<u64>,
+    pub robot: Arc<Robot>,
+    pub eval_episodes: usize,
+    /// Imitate this controller with a fixed β for the whole run (ARS, ImitationNet: DAgger on the learner's states).
+    pub teacher: Option<(Controller, f32)>,
+    /// Train π_base's behaviour selector over these frozen skills (in [`crate::selector_env::SKILLS`] order); the
+    /// preset's PPO must then be categorical over as many choices.
+    pub skills: Option<Vec<Controller>>,
+}
+
+impl Stage {
+    pub fn from_args(args: &TrainArgs) -> Result<Self, TrainError> {
+        Ok(Self {
+            task: TaskConfig::resolve(&args.task)?,
+            preset: Preset::resolve(&args.preset)?,
+            preset_label: args.preset.clone(),
+            seed: args.seed,
+            out: args.out.clone(),
+            resume: args.resume,
+            iterations: args.iterations,
+            robot: args.robot.clone(),
+            eval_episodes: args.eval_episodes,
+            teacher: None,
+            skills: None,
+        })
+    }
 }
 
 /// One iteration as the progress display sees it.
@@ -95,6 +138,19 @@ pub fn checkpoint_dir(out: &Path) -> PathBuf {
 /// Writes the policy file of the checkpoint in `run`.
 pub fn export(run: &Path, out: &Path, robot: &Robot, task: Option<&str>) -> Result<(), TrainError> {
     let ppo = Ppo::load_checkpoint(&checkpoint_dir(run))?;
+    policy_file(&ppo, run, robot, task, None)?.save(out)?;
+    Ok(())
+}
+
+/// The policy file of a trained actor: a single network, or with `skills` the hierarchical π_base (this actor is
+/// the selector).
+pub fn policy_file(
+    ppo: &Ppo,
+    run: &Path,
+    robot: &Robot,
+    task: Option<&str>,
+    skills: Option<&[Controller]>,
+) -> Result<PolicyFile, TrainError> {
     let actor = ppo.export_actor()?;
     let meta = TrainingMeta {
         run_name: run.file_name().map(|n| n.to_string_lossy().into_owned()),
@@ -102,18 +158,54 @@ pub fn export(run: &Path, out: &Path, robot: &Robot, task: Option<&str>) -> Resu
         iterations: Some(ppo.iteration()),
         ..Default::default()
     };
-    single_policy(robot, &actor, meta)?.save(out)?;
-    Ok(())
+    let Some(skills) = skills else {
+        return Ok(single_policy(robot, &actor, meta)?);
+    };
+    if skills.len() != crate::selector_env::SKILLS.len() {
+        return Err(SelectorEnvError::SkillCount(skills.len()).into());
+    }
+    // Network names must be unique in a file: each skill is named for its place in π_base.
+    let skills = skills
+        .iter()
+        .zip(crate::selector_env::SKILLS)
+        .map(|(c, name)| {
+            let mlp = c.actor().ok_or(TrainError::SkillNotSingle)?;
+            let layers = (0..mlp.depth()).filter_map(|l| mlp.layer(l)).collect();
+            Ok(Mlp::new(
+                name,
+                mlp.widths().to_vec(),
+                mlp.activation(),
+                mlp.normaliser().cloned(),
+                layers,
+            )?)
+        })
+        .collect::<Result<Vec<_>, TrainError>>()?;
+    let controller = Controller::hierarchical(to_mlp("selector", &actor)?, skills)?;
+    Ok(PolicyFile::new(
+        robot.name().to_string(),
+        robot.config.joints.clone(),
+        sim::action::ACTION_SCALE,
+        controller,
+        meta,
+    )?)
 }
 
 /// Trains until the preset's iteration count (or `iterations`), or until `stop` is set.
 pub fn train(
     args: &TrainArgs,
     stop: &AtomicBool,
+    on_iteration: impl FnMut(&Progress),
+) -> Result<TrainSummary, TrainError> {
+    run_stage(&Stage::from_args(args)?, stop, on_iteration)
+}
+
+/// Runs one stage: PPO (plus its imitation term) with metrics, checkpoints, resume, export and evaluation.
+pub fn run_stage(
+    args: &Stage,
+    stop: &AtomicBool,
     mut on_iteration: impl FnMut(&Progress),
 ) -> Result<TrainSummary, TrainError> {
-    let task = TaskConfig::resolve(&args.task)?;
-    let preset = Preset::resolve(&args.preset)?;
+    let (task, preset) = (&args.task, &args.preset);
     let total = args.iterations.unwrap_or(preset.iterations);
     let out = &args.out;
     std::fs::create_dir_all(out).map_err(io(out))?;
@@ -127,21 +219,35 @@ pub fn train(
         if ckpt.exists() {
             return Err(TrainError::Exists(out.clone()));
         }
-        Ppo::new(preset.ppo.clone(), sim::OBS_DIM, sim::ACTION_DIM, args.seed)?
+        // The selector's action is one index, a skill's the 12 joint actions.
+        let act_dim = if args.skills.is_some() {
+            1
+        } else {
+            sim::ACTION_DIM
+        };
+        Ppo::new(preset.ppo.clone(), sim::OBS_DIM, act_dim, args.seed)?
     };
     // A resumed run restarts its environments from a seed advanced by the iteration: new episodes, same stream.
     let env_seed = args
         .seed
         .wrapping_mul(1_000_003)
         .wrapping_add(ppo.iteration());
-    let mut env = RobotEnv::new(
+    let robot_env = RobotEnv::new(
         args.robot.clone(),
-        &task,
+        task,
         preset.env.clone(),
         preset.num_envs,
         env_seed,
         preset.threads,
     )?;
+    let mut env: Box<dyn VecEnv> = match &args.skills {
+        Some(skills) => Box::new(SelectorEnv::new(robot_env, skills.clone())?),
+        None => Box::new(robot_env),
+    };
+    // The teacher is not part of the checkpoint: a resumed stage gets it again here.
+    if let Some((teacher, beta)) = &args.teacher {
+        ppo.set_teacher(Box::new(ControllerTeacher::new(teacher.clone())), *beta)?;
+    }
     let metrics = out.join("metrics.jsonl");
     let mut log = std::fs::OpenOptions::new()
         .create(true)
@@ -153,20 +259,21 @@ pub fn train(
     let (mut collect_s, mut update_s) = (0.0, 0.0);
     let mut stopped_early = false;
     while ppo.iteration() < total {
-        match preset
+        let warm_start = preset
             .warm_start
             .as_ref()
-            .and_then(|w| w.beta_at(ppo.iteration()))
-        {
+            .filter(|_| args.teacher.is_none());
+        match warm_start.and_then(|w| w.beta_at(ppo.iteration())) {
             Some(beta) if !ppo.set_imitation_beta(beta) => {
                 let posture = task.q_task(&args.robot);
                 let reference = pose_tracker("warm-start", &posture, 10.0);
                 ppo.set_teacher(Box::new(ControllerTeacher::new(reference)), beta)?;
             }
             Some(_) => {}
-            None => ppo.clear_teacher(),
+            None if args.teacher.is_none() => ppo.clear_teacher(),
+            None => {}
         }
-        let c = ppo.collect(&mut env)?;
+        let c = ppo.collect(env.as_mut())?;
         let u = ppo.update()?;
         collect_s += c.seconds;
         update_s += u.seconds;
@@ -218,10 +325,16 @@ pub fn train(
         (None, None)
     } else {
         let path = out.join("policy.arspol");
-        export(out, &path, &args.robot, Some(&task.name))?;
+        let file = policy_file(
+            &ppo,
+            out,
+            &args.robot,
+            Some(&task.name),
+            args.skills.as_deref(),
+        )?;
+        file.save(&path)?;
         let eval = (args.eval_episodes > 0).then(|| {
-            let file =
-                agent::policy::PolicyFile::load(&path, &crate::policy_io::robot_spec(&args.robot));
+            let file = PolicyFile::load(&path, &crate::policy_io::robot_spec(&args.robot));
             file.map(|f| {
                 let init = if task.init.p_random_drop > 0.0 {
                     InitKind::RandomDrop
@@ -241,7 +354,7 @@ pub fn train(
     };
     let summary = TrainSummary {
         task: task.name.clone(),
-        preset: args.preset.clone(),
+        preset: args.preset_label.clone(),
         seed: args.seed,
         iterations: ppo.iteration(),
         samples: ppo.iteration() * per_iter,

@@ -138,7 +138,8 @@ impl Ppo {
             self.config.clipped_value_loss,
         );
         let entropy = self.dist.entropy(params.clone()).mean();
-        let mut loss = surrogate.clone() + value_loss.clone().mul_scalar(self.config.value_coef)
+        let mut loss = surrogate.clone().mul_scalar(self.config.surrogate_coef)
+            + value_loss.clone().mul_scalar(self.config.value_coef)
             - entropy.clone().mul_scalar(self.config.entropy_coef);
         let imitation = match &self.imitation {
             Some(im) => {

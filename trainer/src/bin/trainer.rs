@@ -60,6 +60,29 @@ enum Command {
         #[arg(long, default_value_os_t = Robot::shipped_dir().join("aidin8.toml"))]
         robot: PathBuf,
     },
+    /// Run the whole ARS pipeline (skills, selector, ARS, baselines, ablations), resumable stage by stage.
+    Pipeline {
+        /// cpu, paper, tiny, or a preset TOML with a [pipeline] table.
+        #[arg(long, default_value = "cpu")]
+        preset: String,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_os_t = Robot::shipped_dir().join("aidin8.toml"))]
+        robot: PathBuf,
+    },
+    /// Evaluate a finished pipeline: Table 4 beside the paper's, kick, stairs, ablations, figures and a GIF.
+    Report {
+        /// The pipeline's output directory.
+        run: PathBuf,
+        /// Default: RUN/report.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Random drops per policy and seed.
+        #[arg(long, default_value_t = 200)]
+        episodes: usize,
+        #[arg(long, default_value_os_t = Robot::shipped_dir().join("aidin8.toml"))]
+        robot: PathBuf,
+    },
     /// Write the policy file of a run's checkpoint.
     Export {
         /// The run directory (holding `checkpoint/`).
@@ -91,6 +114,9 @@ enum Command {
         /// Evaluate a scripted reference instead of a policy file.
         #[arg(long, value_enum)]
         scripted: Option<Scripted>,
+        /// Gain of the scripted tracker: a = gain·(q* − q); 10 puts the PD target on the posture.
+        #[arg(long, default_value_t = 10.0, requires = "scripted")]
+        gain: f32,
         #[arg(long, default_value_t = 200)]
         episodes: usize,
         #[arg(long, value_enum, default_value_t = Init::Drop)]
@@ -165,6 +191,47 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
+        Command::Pipeline { preset, out, robot } => {
+            let stop = Arc::new(AtomicBool::new(false));
+            let flag = stop.clone();
+            ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+                .context("installing the Ctrl-C handler")?;
+            let resolved = trainer::preset::Preset::resolve(&preset)?;
+            let robot = Arc::new(Robot::load(&robot)?);
+            let mut bars = StageBars::new()?;
+            let record =
+                trainer::pipeline::run_pipeline(&resolved, &preset, &out, robot, &stop, &mut bars)?;
+            bars.finish();
+            for s in &record.stages {
+                let result = match s.summary.as_ref().and_then(|x| x.eval.as_ref()) {
+                    Some(e) => format!("success {:.1} %", 100.0 * e.success_rate),
+                    None => "no evaluation".into(),
+                };
+                println!("{:<18} {result}", s.name);
+            }
+            if record.complete {
+                println!("pipeline complete: {}", out.join("pipeline.json").display());
+            } else {
+                println!("stopped; run the same command again to resume");
+            }
+            Ok(())
+        }
+        Command::Report {
+            run,
+            out,
+            episodes,
+            robot,
+        } => {
+            if episodes == 0 {
+                bail!("--episodes must be at least 1");
+            }
+            let robot = Arc::new(Robot::load(&robot)?);
+            let dest = out.unwrap_or_else(|| run.join("report"));
+            let report = trainer::report::report(&run, &dest, robot, episodes)?;
+            print!("{}", trainer::report::markdown(&report));
+            println!("\nwrote {}", dest.join("report.md").display());
+            Ok(())
+        }
         Command::Export { run, out, robot } => {
             let robot = Robot::load(&robot)?;
             let out = out.unwrap_or_else(|| run.join("policy.arspol"));
@@ -185,6 +252,7 @@ fn main() -> Result<()> {
         Command::Eval {
             policy,
             scripted,
+            gain,
             episodes,
             init,
             task,
@@ -195,6 +263,9 @@ fn main() -> Result<()> {
             if episodes == 0 {
                 bail!("--episodes must be at least 1");
             }
+            if !(gain.is_finite() && gain >= 0.0) {
+                bail!("--gain must be a finite number >= 0, got {gain}");
+            }
             let robot = Arc::new(Robot::load(&robot)?);
             let controller = match (policy, scripted) {
                 (Some(policy), _) => agent::policy::PolicyFile::load(&policy, &robot_spec(&robot))
@@ -202,9 +273,9 @@ fn main() -> Result<()> {
                     .controller()
                     .clone(),
                 (None, Some(Scripted::Standing)) => {
-                    pose_tracker("standing", robot.standing(), 10.0)
+                    pose_tracker("standing", robot.standing(), gain)
                 }
-                (None, Some(Scripted::Sitting)) => pose_tracker("sitting", robot.sitting(), 10.0),
+                (None, Some(Scripted::Sitting)) => pose_tracker("sitting", robot.sitting(), gain),
                 (None, Some(Scripted::Limp)) => limp(),
                 (None, None) => bail!("give --policy or --scripted"),
             };
@@ -238,6 +309,72 @@ fn main() -> Result<()> {
                     .with_context(|| format!("writing {}", path.display()))?;
             }
             Ok(())
+        }
+    }
+}
+
+/// One progress bar per pipeline stage: iteration, samples/s, reward, success at episode end, ETA.
+struct StageBars {
+    bar: Option<ProgressBar>,
+    style: ProgressStyle,
+}
+
+impl StageBars {
+    fn new() -> Result<Self> {
+        Ok(Self {
+            bar: None,
+            style: ProgressStyle::with_template(
+                "{prefix:>22} {bar:30} {pos}/{len} it  {msg}  ETA {eta}",
+            )
+            .context("progress template")?,
+        })
+    }
+
+    fn finish(&mut self) {
+        if let Some(b) = self.bar.take() {
+            b.finish();
+        }
+    }
+}
+
+impl trainer::pipeline::Observer for StageBars {
+    fn stage_started(
+        &mut self,
+        index: usize,
+        count: usize,
+        stage: &trainer::pipeline::PlannedStage,
+        resumed: bool,
+    ) {
+        self.finish();
+        let bar = ProgressBar::new(stage.iterations).with_style(self.style.clone());
+        let how = if resumed { " (resumed)" } else { "" };
+        bar.set_prefix(format!("[{}/{count}] {}{how}", index + 1, stage.name));
+        self.bar = Some(bar);
+    }
+
+    fn stage_skipped(
+        &mut self,
+        index: usize,
+        count: usize,
+        stage: &trainer::pipeline::PlannedStage,
+    ) {
+        println!(
+            "[{}/{count}] {}: done earlier, skipped",
+            index + 1,
+            stage.name
+        );
+    }
+
+    fn iteration(&mut self, p: &trainer::train::Progress) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(p.iteration);
+            let up = p
+                .up_rate
+                .map_or("-".into(), |u| format!("{:.0} %", 100.0 * u));
+            bar.set_message(format!(
+                "{:.0} samples/s  reward/step {:.3}  up {up}",
+                p.samples_per_s, p.mean_reward
+            ));
         }
     }
 }

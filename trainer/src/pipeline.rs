@@ -1,0 +1,369 @@
+//! `trainer pipeline`: the whole ARS recipe in order, one stage per run directory, resumable stage by stage.
+//!
+//! Phase 1: the stand-up and self-right skills, then the behaviour selector over them (categorical PPO, w_q = 0,
+//! lr 3e-4) — together π_base. Phase 2, for every seed: ARS (PPO + β = 0.05 imitation of π_base on the learner's own
+//! states), ImitationNet (the imitation term alone), SingleNet (staged reward, no imitation); then the two ablations,
+//! ARS without imitation and ARS without the hip-torque-limit term. A stage whose `summary.json` exists is done and
+//! skipped; one with a checkpoint resumes from it.
+
+use crate::config::{DistributionKind, LrSchedule};
+use crate::preset::Preset;
+use crate::selector_env::SKILLS;
+use crate::task::TaskConfig;
+use crate::train::{run_stage, Progress, Stage, TrainError, TrainSummary};
+use agent::policy::{Controller, PolicyFile};
+use serde::{Deserialize, Serialize};
+use sim::Robot;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+/// The paper's β for ARS (eq. 9).
+pub const ARS_BETA: f32 = 0.05;
+/// ImitationNet has no PPO term, so β only sets the scale of the actor's loss.
+pub const IMITATION_BETA: f32 = 1.0;
+/// The selector's learning rate (paper §2.2).
+pub const SELECTOR_LR: f64 = 3e-4;
+
+/// Stage sizes of the pipeline, from the preset's `[pipeline]` table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PipelineSizes {
+    pub skill_iterations: u64,
+    pub selector_iterations: u64,
+    /// ARS, ImitationNet, SingleNet and the ablations.
+    pub student_iterations: u64,
+    /// Training seeds of ARS, ImitationNet and SingleNet (the report's mean ± std); the skills and selector train once.
+    pub seeds: Vec<u64>,
+    /// Evaluation episodes at the end of each stage.
+    pub eval_episodes: usize,
+}
+
+impl PipelineSizes {
+    pub fn validate(&self) -> Result<(), String> {
+        if self.skill_iterations == 0
+            || self.selector_iterations == 0
+            || self.student_iterations == 0
+        {
+            return Err("pipeline iterations must be at least 1".into());
+        }
+        if self.seeds.is_empty() {
+            return Err("pipeline.seeds must name at least one seed".into());
+        }
+        let mut seen = self.seeds.clone();
+        seen.sort_unstable();
+        seen.dedup();
+        if seen.len() != self.seeds.len() {
+            return Err(format!("pipeline.seeds repeats a seed: {:?}", self.seeds));
+        }
+        Ok(())
+    }
+}
+
+/// What a stage trains: everything else comes from the preset.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StageKind {
+    Skill { task: &'static str },
+    Selector,
+    Ars,
+    ImitationNet,
+    SingleNet,
+    ArsNoImitation,
+    ArsNoHipLimit,
+}
+
+/// One planned stage: its directory name under the pipeline's output and what it trains.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannedStage {
+    pub name: String,
+    pub kind: StageKind,
+    pub seed: u64,
+    pub iterations: u64,
+}
+
+/// Every stage in the order it runs.
+pub fn plan(sizes: &PipelineSizes) -> Vec<PlannedStage> {
+    let first = sizes.seeds[0];
+    let stage = |name: String, kind, seed, iterations| PlannedStage {
+        name,
+        kind,
+        seed,
+        iterations,
+    };
+    let mut out = vec![
+        stage(
+            "standup".into(),
+            StageKind::Skill { task: "standup" },
+            first,
+            sizes.skill_iterations,
+        ),
+        stage(
+            "selfright".into(),
+            StageKind::Skill { task: "selfright" },
+            first,
+            sizes.skill_iterations,
+        ),
+        stage(
+            "selector".into(),
+            StageKind::Selector,
+            first,
+            sizes.selector_iterations,
+        ),
+    ];
+    for &seed in &sizes.seeds {
+        for (name, kind) in [
+            ("ars", StageKind::Ars),
+            ("imitationnet", StageKind::ImitationNet),
+            ("singlenet", StageKind::SingleNet),
+        ] {
+            out.push(stage(
+                format!("{name}-s{seed}"),
+                kind,
+                seed,
+                sizes.student_iterations,
+            ));
+        }
+    }
+    out.push(stage(
+        "ablation-noimit".into(),
+        StageKind::ArsNoImitation,
+        first,
+        sizes.student_iterations,
+    ));
+    out.push(stage(
+        "ablation-nohip".into(),
+        StageKind::ArsNoHipLimit,
+        first,
+        sizes.student_iterations,
+    ));
+    out
+}
+
+/// What the bin shows while the pipeline runs.
+pub trait Observer {
+    fn stage_started(&mut self, index: usize, count: usize, stage: &PlannedStage, resumed: bool);
+    fn stage_skipped(&mut self, index: usize, count: usize, stage: &PlannedStage);
+    fn iteration(&mut self, progress: &Progress);
+}
+
+/// The record of a pipeline run, `pipeline.json` in its output directory.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PipelineRecord {
+    pub preset: String,
+    pub stages: Vec<StageRecord>,
+    /// True when every stage finished (false after a stop).
+    pub complete: bool,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct StageRecord {
+    pub name: String,
+    pub kind: String,
+    pub seed: u64,
+    pub summary: Option<TrainSummary>,
+}
+
+/// The policy file a finished stage wrote.
+pub fn stage_policy(out: &Path, stage: &str) -> PathBuf {
+    out.join(stage).join("policy.arspol")
+}
+
+fn load_controller(path: &Path, robot: &Robot) -> Result<Controller, TrainError> {
+    let file = PolicyFile::load(path, &crate::policy_io::robot_spec(robot))?;
+    Ok(file.into_controller())
+}
+
+fn read_summary(dir: &Path) -> Option<TrainSummary> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    serde_json::from_str::<TrainSummary>(&text)
+        .ok()
+        .filter(|s| !s.stopped_early)
+}
+
+/// Runs every stage not yet done; returns the record (also written to `out/pipeline.json`).
+pub fn run_pipeline(
+    preset: &Preset,
+    preset_label: &str,
+    out: &Path,
+    robot: Arc<Robot>,
+    stop: &AtomicBool,
+    observer: &mut dyn Observer,
+) -> Result<PipelineRecord, TrainError> {
+    let sizes = preset
+        .pipeline
+        .clone()
+        .ok_or_else(|| crate::preset::PresetError::Invalid {
+            path: preset_label.to_string(),
+            message: "the preset has no [pipeline] table (stage sizes)".into(),
+        })?;
+    std::fs::create_dir_all(out).map_err(|source| TrainError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let stages = plan(&sizes);
+    let mut record = PipelineRecord {
+        preset: preset_label.to_string(),
+        stages: Vec::new(),
+        complete: false,
+    };
+    for (index, planned) in stages.iter().enumerate() {
+        let dir = out.join(&planned.name);
+        if let Some(summary) = read_summary(&dir) {
+            observer.stage_skipped(index, stages.len(), planned);
+            record.stages.push(stage_record(planned, Some(summary)));
+            continue;
+        }
+        let stage = build_stage(planned, preset, preset_label, &dir, out, &robot, &sizes)?;
+        observer.stage_started(index, stages.len(), planned, stage.resume);
+        let summary = run_stage(&stage, stop, |p| observer.iteration(p))?;
+        let stopped = summary.stopped_early;
+        record.stages.push(stage_record(planned, Some(summary)));
+        if stopped {
+            write_record(out, &record)?;
+            return Ok(record);
+        }
+    }
+    record.complete = true;
+    write_record(out, &record)?;
+    Ok(record)
+}
+
+fn stage_record(planned: &PlannedStage, summary: Option<TrainSummary>) -> StageRecord {
+    StageRecord {
+        name: planned.name.clone(),
+        kind: format!("{:?}", planned.kind),
+        seed: planned.seed,
+        summary,
+    }
+}
+
+fn write_record(out: &Path, record: &PipelineRecord) -> Result<(), TrainError> {
+    let path = out.join("pipeline.json");
+    let text = serde_json::to_string_pretty(record).map_err(|e| TrainError::Io {
+        path: path.clone(),
+        source: std::io::Error::other(e),
+    })?;
+    std::fs::write(&path, text).map_err(|source| TrainError::Io { path, source })
+}
+
+/// The resolved run of one planned stage.
+fn build_stage(
+    planned: &PlannedStage,
+    preset: &Preset,
+    preset_label: &str,
+    dir: &Path,
+    out: &Path,
+    robot: &Arc<Robot>,
+    sizes: &PipelineSizes,
+) -> Result<Stage, TrainError> {
+    let mut preset = preset.clone();
+    let mut teacher = None;
+    let mut skills = None;
+    let base = || load_controller(&stage_policy(out, "selector"), robot);
+    let task = match &planned.kind {
+        StageKind::Skill { task } => TaskConfig::resolve(task)?,
+        StageKind::Selector => {
+            preset.warm_start = None;
+            preset.ppo.distribution = DistributionKind::Categorical {
+                choices: SKILLS.len(),
+            };
+            preset.ppo.learning_rate = SELECTOR_LR;
+            preset.ppo.lr_schedule = LrSchedule::Fixed;
+            skills = Some(
+                SKILLS
+                    .iter()
+                    .map(|s| load_controller(&stage_policy(out, s), robot))
+                    .collect::<Result<Vec<_>, _>>()?,
+            );
+            TaskConfig::resolve("selector")?
+        }
+        StageKind::Ars | StageKind::ArsNoHipLimit => {
+            preset.warm_start = None;
+            teacher = Some((base()?, ARS_BETA));
+            let mut task = TaskConfig::resolve("ars")?;
+            if planned.kind == StageKind::ArsNoHipLimit {
+                task.name = "ars-nohip".into();
+                task.weights.hip_torque_limit = 0.0;
+            }
+            task
+        }
+        StageKind::ImitationNet => {
+            preset.warm_start = None;
+            preset.ppo.surrogate_coef = 0.0;
+            preset.ppo.entropy_coef = 0.0;
+            teacher = Some((base()?, IMITATION_BETA));
+            let mut task = TaskConfig::resolve("ars")?;
+            task.name = "imitationnet".into();
+            task
+        }
+        StageKind::SingleNet => {
+            preset.warm_start = None;
+            TaskConfig::resolve("singlenet")?
+        }
+        StageKind::ArsNoImitation => {
+            preset.warm_start = None;
+            let mut task = TaskConfig::resolve("ars")?;
+            task.name = "ars-noimit".into();
+            task
+        }
+    };
+    Ok(Stage {
+        task,
+        preset,
+        preset_label: preset_label.to_string(),
+        seed: planned.seed,
+        out: dir.to_path_buf(),
+        resume: crate::train::checkpoint_dir(dir).exists(),
+        iterations: Some(planned.iterations),
+        robot: robot.clone(),
+        eval_episodes: sizes.eval_episodes,
+        teacher,
+        skills,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sizes() -> PipelineSizes {
+        PipelineSizes {
+            skill_iterations: 3,
+            selector_iterations: 2,
+            student_iterations: 4,
+            seeds: vec![1, 2, 3],
+            eval_episodes: 1,
+        }
+    }
+
+    #[test]
+    fn the_plan_runs_phase_one_first_then_every_seed_then_the_ablations() {
+        let p = plan(&sizes());
+        let names: Vec<&str> = p.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(&names[..3], ["standup", "selfright", "selector"]);
+        assert_eq!(p.len(), 3 + 3 * 3 + 2);
+        assert_eq!(names[3..6], ["ars-s1", "imitationnet-s1", "singlenet-s1"]);
+        assert_eq!(
+            names[names.len() - 2..],
+            ["ablation-noimit", "ablation-nohip"]
+        );
+        assert!(p
+            .iter()
+            .filter(|s| s.kind == StageKind::Ars)
+            .all(|s| s.iterations == 4));
+        assert_eq!(p[2].iterations, 2);
+    }
+
+    #[test]
+    fn bad_sizes_are_refused() {
+        let mut s = sizes();
+        assert!(s.validate().is_ok());
+        s.seeds = vec![1, 1];
+        assert!(s.validate().unwrap_err().contains("repeats"));
+        s.seeds.clear();
+        assert!(s.validate().is_err());
+        let mut s = sizes();
+        s.student_iterations = 0;
+        assert!(s.validate().is_err());
+    }
+}
