@@ -1,2 +1,28 @@
-//! The workspace's cross-process integration and fault tests (agents, console and trainer talking over Zenoh on
-//! loopback). Unit tests live next to the code in each crate; this crate holds what spans processes.
+//! The workspace's cross-process integration and fault tests: the `agent` and `console` binaries (built in this package
+//! from their own main files as `ars-agent` and `ars-console`) and a small router of our own, `ars-router`, talking
+//! over Zenoh on loopback. Unit tests live next to the code in each crate; this
+//! crate holds what spans processes, plus the fleet benchmark (`bench_fleet`).
+//!
+//! The harness: [`bins`] finds the binaries; [`process`] runs a child with its output
+//! captured and kills it on drop; [`ports`] picks free loopback ports; [`topology`] says how processes join (through a
+//! router or as peers); [`agents`] and [`router`] start them; [`console_cli`] runs console subcommands; [`observer`] is an
+//! in-process client for what the CLI does not show; [`policies`] writes test policy files; [`mcap_read`] reads a
+//! (possibly unfinished) MCAP log; [`netns`] makes a network partition where the
+//! machine allows it; [`cpu`] and [`percentiles`] serve the benchmark.
+
+pub mod agents;
+pub mod bins;
+pub mod console_cli;
+pub mod cpu;
+pub mod error;
+pub mod mcap_read;
+pub mod netns;
+pub mod observer;
+pub mod percentiles;
+pub mod policies;
+pub mod ports;
+pub mod process;
+pub mod router;
+pub mod topology;
+
+pub use error::HarnessError;
