@@ -1,8 +1,16 @@
 //! How an agent or a client joins the Zenoh network: an optional Zenoh json5 config file, overridden by explicit
 //! listen/connect endpoints. Without a file: peer mode, multicast scouting off, listening on loopback only, so that
 //! nothing is found by accident and tests are hermetic.
+//!
+//! Two conveniences for the secured configs in `zenoh/` (TLS files and credentials are per machine, the configs are
+//! not):
+//! - In the file-path keys ([`PATH_KEYS`]: TLS certificates and keys, the user/password dictionary) `${VAR}` expands
+//!   from the environment, and a relative path is taken from the config file's directory.
+//! - A client (mode `client`) with a `transport.auth.usrpwd.dictionary_file` and no user or password takes both from
+//!   that file, which holds exactly one line in zenoh's own `user:password` format: no password sits in a config
+//!   file. The dictionary is then dropped from the client's config (only a listener checks one).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Why a Zenoh config could not be built or a session opened.
 #[derive(Debug, thiserror::Error)]
@@ -13,7 +21,23 @@ pub enum NetError {
     ConfigKey { key: String, message: String },
     #[error("zenoh: {0}")]
     Zenoh(String),
+    #[error("credentials {path}: {message}")]
+    Credentials { path: PathBuf, message: String },
 }
+
+/// The config keys that hold file paths (see the module docs).
+pub const PATH_KEYS: &[&str] = &[
+    "transport/link/tls/root_ca_certificate",
+    "transport/link/tls/listen_private_key",
+    "transport/link/tls/listen_certificate",
+    "transport/link/tls/connect_private_key",
+    "transport/link/tls/connect_certificate",
+    "transport/auth/usrpwd/dictionary_file",
+];
+
+const USER: &str = "transport/auth/usrpwd/user";
+const PASSWORD: &str = "transport/auth/usrpwd/password";
+const DICTIONARY: &str = "transport/auth/usrpwd/dictionary_file";
 
 /// Network settings shared by the agent binary, the client library and tests.
 #[derive(Clone, Debug, Default)]
@@ -22,7 +46,8 @@ pub struct NetConfig {
     pub file: Option<PathBuf>,
     /// `peer`, `client` or `router`; default `peer`.
     pub mode: Option<String>,
-    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:7447`. Without a file and without endpoints: `tcp/127.0.0.1:0`.
+    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:7447`. Without a file and without endpoints: `tcp/127.0.0.1:0`
+    /// (none in client mode).
     pub listen: Vec<String>,
     /// Endpoints to connect to.
     pub connect: Vec<String>,
@@ -41,15 +66,21 @@ impl NetConfig {
     /// The Zenoh config these settings describe.
     pub fn zenoh_config(&self) -> Result<zenoh::Config, NetError> {
         let mut c = match &self.file {
-            Some(path) => zenoh::Config::from_file(path).map_err(|e| NetError::ConfigFile {
-                path: path.clone(),
-                message: e.to_string(),
-            })?,
+            Some(path) => {
+                let mut c = zenoh::Config::from_file(path).map_err(|e| NetError::ConfigFile {
+                    path: path.clone(),
+                    message: e.to_string(),
+                })?;
+                resolve_paths(&mut c, path.parent().unwrap_or(Path::new(".")))?;
+                read_password(&mut c)?;
+                c
+            }
             None => {
                 let mut c = zenoh::Config::default();
                 set(&mut c, "scouting/multicast/enabled", "false")?;
                 set(&mut c, "mode", "\"peer\"")?;
-                if self.listen.is_empty() {
+                // A client only connects; everything else listens somewhere so that others can reach it.
+                if self.listen.is_empty() && self.mode.as_deref() != Some("client") {
                     set(&mut c, "listen/endpoints", "[\"tcp/127.0.0.1:0\"]")?;
                 }
                 c
@@ -75,6 +106,102 @@ impl NetConfig {
             .await
             .map_err(|e| NetError::Zenoh(e.to_string()))
     }
+}
+
+/// A string-valued key, `None` when unset (null).
+fn get_str(c: &zenoh::Config, key: &str) -> Result<Option<String>, NetError> {
+    let text = c.get_json(key).map_err(|e| NetError::ConfigKey {
+        key: key.to_string(),
+        message: e.to_string(),
+    })?;
+    match serde_json::from_str::<serde_json::Value>(&text) {
+        Ok(serde_json::Value::String(s)) => Ok(Some(s)),
+        Ok(serde_json::Value::Null) => Ok(None),
+        _ => Err(NetError::ConfigKey {
+            key: key.to_string(),
+            message: format!("expected a string, found {text}"),
+        }),
+    }
+}
+
+/// `${VAR}` from the environment; an unset variable is an error naming it.
+fn expand_env(value: &str, key: &str) -> Result<String, NetError> {
+    let mut out = String::new();
+    let mut rest = value;
+    while let Some(start) = rest.find("${") {
+        out.push_str(&rest[..start]);
+        let after = &rest[start + 2..];
+        let Some(end) = after.find('}') else {
+            return Err(NetError::ConfigKey {
+                key: key.to_string(),
+                message: format!("unclosed ${{ in {value:?}"),
+            });
+        };
+        let name = &after[..end];
+        let v = std::env::var(name).map_err(|_| NetError::ConfigKey {
+            key: key.to_string(),
+            message: format!("environment variable {name} (used in {value:?}) is not set"),
+        })?;
+        out.push_str(&v);
+        rest = &after[end + 1..];
+    }
+    out.push_str(rest);
+    Ok(out)
+}
+
+fn resolve_paths(c: &mut zenoh::Config, base: &Path) -> Result<(), NetError> {
+    for key in PATH_KEYS {
+        let Some(value) = get_str(c, key)? else {
+            continue;
+        };
+        let expanded = PathBuf::from(expand_env(&value, key)?);
+        let path = if expanded.is_relative() {
+            base.join(expanded)
+        } else {
+            expanded
+        };
+        let quoted = serde_json::Value::String(path.to_string_lossy().into_owned()).to_string();
+        set(c, key, &quoted)?;
+    }
+    Ok(())
+}
+
+/// A client with a `dictionary_file` and no user/password takes both from it: exactly one `user:password` line.
+fn read_password(c: &mut zenoh::Config) -> Result<(), NetError> {
+    let client = get_str(c, "mode")?.as_deref() == Some("client");
+    let (true, None, None, Some(dict)) = (
+        client,
+        get_str(c, USER)?,
+        get_str(c, PASSWORD)?,
+        get_str(c, DICTIONARY)?,
+    ) else {
+        return Ok(());
+    };
+    let path = PathBuf::from(dict);
+    let cred_err = |message: String| NetError::Credentials {
+        path: path.clone(),
+        message,
+    };
+    let text = std::fs::read_to_string(&path).map_err(|e| cred_err(e.to_string()))?;
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .collect();
+    let [line] = lines.as_slice() else {
+        return Err(cred_err(format!(
+            "a client's credentials file holds exactly one `user:password` line, found {}",
+            lines.len()
+        )));
+    };
+    let (user, password) = line
+        .split_once(':')
+        .map(|(u, p)| (u.trim(), p.trim()))
+        .filter(|(u, p)| !u.is_empty() && !p.is_empty())
+        .ok_or_else(|| cred_err("expected `user:password`".into()))?;
+    // One insertion: zenoh refuses a user without a password at every step.
+    let usrpwd = serde_json::json!({"user": user, "password": password, "dictionary_file": null});
+    set(c, "transport/auth/usrpwd", &usrpwd.to_string())
 }
 
 fn json(items: &[String]) -> String {

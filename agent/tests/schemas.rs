@@ -254,6 +254,16 @@ fn every_message_validates_against_its_schema() {
             policy_id: "p".into(),
             size: 10,
             sha256: hash.clone(),
+            signature: None,
+        },
+        PolicyOp::Begin {
+            policy_id: "p".into(),
+            size: 10,
+            sha256: hash.clone(),
+            signature: Some(WireSignature {
+                key_id: "0123456789abcdef".into(),
+                ed25519: "b".repeat(128),
+            }),
         },
         PolicyOp::Chunk {
             upload: 1,
@@ -297,6 +307,16 @@ fn every_message_validates_against_its_schema() {
             code: RefusalCode::Checksum,
             reason: "r".into(),
             expected_offset: Some(0),
+        },
+        PolicyResult::Refused {
+            code: RefusalCode::SignatureRequired,
+            reason: "r".into(),
+            expected_offset: None,
+        },
+        PolicyResult::Refused {
+            code: RefusalCode::BadSignature,
+            reason: "r".into(),
+            expected_offset: None,
         },
     ] {
         assert_valid(

@@ -8,6 +8,9 @@
 //! The learning core: [`ppo::Ppo`] (rsl_rl semantics, paper Table 3) over any
 //! [`vec_env::VecEnv`], with Gaussian and categorical action heads, observation normalisation,
 //! checkpoints that resume training, and an export of the actor as plain data.
+//!
+//! Fleet side: [`keys`] (`trainer keygen` / `sign`: ed25519 policy signatures) and, with the default feature `net`,
+//! [`push`] (`trainer push`: eval gate, canary, rollout over Zenoh). `--no-default-features` builds without Zenoh.
 
 pub mod actor_critic;
 pub mod adaptive_lr;
@@ -27,6 +30,7 @@ pub mod gae;
 pub mod gaussian;
 pub mod grad_clip;
 pub mod imitation;
+pub mod keys;
 pub mod loss;
 pub mod normalizer;
 pub mod plot;
@@ -34,6 +38,8 @@ pub mod point_mass;
 pub mod policy_io;
 pub mod ppo;
 pub mod preset;
+#[cfg(feature = "net")]
+pub mod push;
 pub mod reward;
 pub mod robot_env;
 pub mod rollout;

@@ -4,6 +4,10 @@
 //! `--backend sim` runs the control thread on the simulated robot paced to wall-clock time (the default);
 //! `--backend fake` is a `FakeLink` (mode logic and policy slots, no physics) for exercising the network side.
 //! Ctrl-C closes the node cleanly: the liveliness token goes and the MCAP file is finished.
+//!
+//! `--trusted-keys` (a `.pub` file or a directory of them) makes the agent run only signed policies: the start-up
+//! policy needs a valid `<policy>.sig` beside it and every upload must carry a signature by one of the keys. Without
+//! it, unsigned policies are accepted as before.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -15,7 +19,7 @@ use agent::fake_link::FakeLink;
 use agent::link::RobotLink;
 use agent::net_config::NetConfig;
 use agent::node::{Node, NodeConfig};
-use agent::policy::{PolicyFile, RobotSpec};
+use agent::policy::{PolicyFile, RobotSpec, TrustedKeys};
 use agent::protocol::RobotId;
 use agent::robot::{Clock, SimBackend, SimBackendConfig};
 use agent::runtime::{Runtime, RuntimeConfig};
@@ -49,8 +53,9 @@ struct Args {
     /// Zenoh json5 config (mode, endpoints, TLS, ACL); --listen/--connect override its endpoints.
     #[arg(long)]
     zenoh_config: Option<PathBuf>,
-    /// Endpoint to listen on (repeatable), e.g. tcp/127.0.0.1:7447.
-    #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+    /// Endpoint to listen on (repeatable), e.g. tcp/127.0.0.1:7447; without it and without --zenoh-config:
+    /// tcp/127.0.0.1:7447 (a config file's own endpoints stand unless this is given).
+    #[arg(long)]
     listen: Vec<String>,
     /// Endpoint to connect to (repeatable).
     #[arg(long)]
@@ -61,6 +66,9 @@ struct Args {
     /// State publication rate (Hz).
     #[arg(long, default_value_t = 50.0)]
     state_hz: f64,
+    /// Only run policies signed by these ed25519 keys: a `.pub` file or a directory of `*.pub` (see `trainer keygen`).
+    #[arg(long)]
+    trusted_keys: Option<PathBuf>,
 }
 
 fn main() -> Result<()> {
@@ -75,11 +83,28 @@ fn main() -> Result<()> {
         obs_dim: sim::OBS_DIM,
         act_dim: sim::ACTION_DIM,
     };
+    let trusted = match &args.trusted_keys {
+        Some(path) => {
+            Some(Arc::new(TrustedKeys::load(path).with_context(|| {
+                format!("--trusted-keys {}", path.display())
+            })?))
+        }
+        None => None,
+    };
     let shipped = shipped_policy();
     let policy = match args.policy.as_ref().or(shipped.as_ref()) {
         Some(path) => {
-            let file = PolicyFile::load(path, &spec)
-                .with_context(|| format!("policy {}", path.display()))?;
+            let file = match &trusted {
+                // The very bytes that were verified are the ones parsed.
+                Some(keys) => {
+                    let bytes = keys.verify_file(path).with_context(|| {
+                        format!("policy {} is not signed by a trusted key", path.display())
+                    })?;
+                    PolicyFile::from_bytes(&bytes, &spec)
+                }
+                None => PolicyFile::load(path, &spec),
+            };
+            let file = file.with_context(|| format!("policy {}", path.display()))?;
             let id = path
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -117,12 +142,17 @@ fn main() -> Result<()> {
     let net = NetConfig {
         file: args.zenoh_config.clone(),
         mode: None,
-        listen: args.listen.clone(),
+        listen: if args.listen.is_empty() && args.zenoh_config.is_none() {
+            vec!["tcp/127.0.0.1:7447".to_string()]
+        } else {
+            args.listen.clone()
+        },
         connect: args.connect.clone(),
     };
     let mut config = NodeConfig::new(robot.clone(), spec, net);
     config.state_hz = args.state_hz;
     config.log_dir = args.log_dir.clone();
+    config.trusted_keys = trusted;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()

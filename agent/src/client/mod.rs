@@ -1,7 +1,10 @@
 //! The client library the console and trainer use: discover robots (liveliness), subscribe to state and events, send
 //! commands with lease, sequence number and expiry handled, deploy a policy in checksummed chunks with progress, and
-//! list and pull logs with resume and checksum verification.
+//! list and pull logs with resume and checksum verification; roll a (signed) policy out behind a canary that must
+//! recover from K falls first.
 
+mod canary;
+mod rollout;
 mod transfer;
 
 use std::collections::HashMap;
@@ -24,6 +27,8 @@ use crate::protocol::{
     RefusalCode, RobotId, StateMsg, WireCommand, VERSION,
 };
 
+pub use canary::{is_hardware_refusal, CanaryError, CanaryPlan, CanaryReport, FallSource};
+pub use rollout::{Outcome, RobotOutcome, Rollout};
 pub use transfer::{PullReport, Staged};
 
 /// What can go wrong on the client side.

@@ -8,10 +8,11 @@ use std::path::Path;
 use sha2::{Digest, Sha256};
 
 use super::{Client, ClientError};
+use crate::policy::PolicySignature;
 use crate::protocol::transfer::{b64_decode, b64_encode, hex, sha256_hex};
 use crate::protocol::{
     LogFileInfo, LogOp, LogReply, LogRequest, LogResult, PolicyOp, PolicyReply, PolicyRequest,
-    PolicyResult, RobotId, MAX_CHUNK_BYTES, VERSION,
+    PolicyResult, RobotId, WireSignature, MAX_CHUNK_BYTES, VERSION,
 };
 
 /// A policy the robot now runs.
@@ -56,12 +57,26 @@ impl Client {
     }
 
     /// Uploads `bytes` as policy `policy_id` in checksummed chunks and commits it; `progress(sent, total)` after each
-    /// chunk. Needs the lease. On any refusal the robot keeps its running policy.
+    /// chunk. Needs the lease. On any refusal the robot keeps its running policy. Unsigned: a robot with trusted keys
+    /// refuses it; see [`Client::deploy_signed_policy`].
     pub async fn deploy_policy(
         &self,
         robot: &RobotId,
         policy_id: &str,
         bytes: &[u8],
+        progress: impl FnMut(u64, u64),
+    ) -> Result<Staged, ClientError> {
+        self.deploy_signed_policy(robot, policy_id, bytes, None, progress)
+            .await
+    }
+
+    /// [`Client::deploy_policy`] with a detached signature over `bytes` (needed by robots with trusted keys).
+    pub async fn deploy_signed_policy(
+        &self,
+        robot: &RobotId,
+        policy_id: &str,
+        bytes: &[u8],
+        signature: Option<&PolicySignature>,
         mut progress: impl FnMut(u64, u64),
     ) -> Result<Staged, ClientError> {
         let total = bytes.len() as u64;
@@ -69,6 +84,7 @@ impl Client {
             policy_id: policy_id.to_string(),
             size: total,
             sha256: sha256_hex(bytes),
+            signature: signature.map(WireSignature::from),
         };
         let (upload, max_chunk) = match self.policy(robot, begin).await? {
             PolicyResult::Started { upload, max_chunk } => (upload, max_chunk.max(1) as usize),

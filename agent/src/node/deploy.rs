@@ -1,11 +1,16 @@
 //! The policy queryable's logic: a chunked upload (each chunk at the next offset with its own SHA-256), a commit that
 //! checks size and overall SHA-256, validates with `PolicyFile::from_bytes` and stages it for a swap at a tick
 //! boundary, abort and rollback. Any failure leaves the running policy as it was.
+//!
+//! With trusted keys configured (`NodeConfig::trusted_keys`) a `begin` must carry an ed25519 signature by one of them
+//! (refused up front otherwise: `signature_required`, or `bad_signature` for an untrusted signer), and the commit checks
+//! it over the received bytes before the file is even parsed (`bad_signature`). Without trusted keys, signatures are
+//! neither required nor checked.
 
 use sha2::{Digest, Sha256};
 
 use crate::link::EventKind;
-use crate::policy::{PolicyFile, MAX_FILE_BYTES};
+use crate::policy::{PolicyFile, PolicySignature, MAX_FILE_BYTES};
 use crate::protocol::messages::MAX_POLICY_REQUEST_BYTES;
 use crate::protocol::transfer::{b64_decode, hex, sha256_hex};
 use crate::protocol::{
@@ -26,6 +31,7 @@ pub(crate) struct Upload {
     policy_id: String,
     size: u64,
     sha256: String,
+    signature: Option<PolicySignature>,
     bytes: Vec<u8>,
 }
 
@@ -77,6 +83,7 @@ fn execute(sh: &Shared, req: &PolicyRequest) -> PolicyResult {
             policy_id,
             size,
             sha256,
+            signature,
         } => {
             if policy_id.is_empty()
                 || policy_id.len() > MAX_POLICY_ID_LEN
@@ -99,6 +106,35 @@ fn execute(sh: &Shared, req: &PolicyRequest) -> PolicyResult {
                     "sha256 must be 64 lowercase hex digits",
                 );
             }
+            let signature = match signature.as_ref().map(PolicySignature::try_from) {
+                None => None,
+                Some(Ok(sig)) => Some(sig),
+                Some(Err(e)) => return refused(RefusalCode::InvalidArgument, e),
+            };
+            if let Some(trusted) = &sh.trusted_keys {
+                match &signature {
+                    None => {
+                        return refused(
+                            RefusalCode::SignatureRequired,
+                            format!(
+                                "this robot only runs signed policies (trusted keys: {}); sign it with `trainer sign` and send its .sig",
+                                trusted.key_ids()
+                            ),
+                        )
+                    }
+                    Some(sig) if !trusted.trusts(&sig.key_id) => {
+                        return refused(
+                            RefusalCode::BadSignature,
+                            format!(
+                                "signed by key {}, which this robot does not trust (trusted: {})",
+                                sig.key_id,
+                                trusted.key_ids()
+                            ),
+                        )
+                    }
+                    Some(_) => {}
+                }
+            }
             let id = sh
                 .next_upload
                 .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -108,6 +144,7 @@ fn execute(sh: &Shared, req: &PolicyRequest) -> PolicyResult {
                 policy_id: policy_id.clone(),
                 size: *size,
                 sha256: sha256.clone(),
+                signature,
                 bytes: Vec::new(),
             });
             PolicyResult::Started {
@@ -218,6 +255,26 @@ fn commit(sh: &Shared, up: Upload) -> PolicyResult {
                 up.sha256
             ),
         );
+    }
+    // Authenticity before parsing: an unsigned file is not even read.
+    if let Some(trusted) = &sh.trusted_keys {
+        let checked = match &up.signature {
+            // `begin` refuses unsigned uploads already; kept so that no path skips the check.
+            None => Err((
+                RefusalCode::SignatureRequired,
+                "the upload is unsigned".to_string(),
+            )),
+            Some(sig) => trusted
+                .verify(&up.bytes, sig)
+                .map_err(|e| (RefusalCode::BadSignature, e.to_string())),
+        };
+        if let Err((code, reason)) = checked {
+            sh.event(EventKind::PolicyRejected {
+                policy_id: up.policy_id.clone(),
+                reason: reason.clone(),
+            });
+            return refused(code, reason);
+        }
     }
     let policy = match PolicyFile::from_bytes(&up.bytes, &sh.spec) {
         Ok(p) => p,

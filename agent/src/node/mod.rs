@@ -24,7 +24,7 @@ use crate::lease::LeaseTable;
 use crate::link::{EventKind, RobotLink};
 use crate::mcap_recorder::{Recorder, RecorderConfig, Topic};
 use crate::net_config::{NetConfig, NetError};
-use crate::policy::RobotSpec;
+use crate::policy::{RobotSpec, TrustedKeys};
 use crate::protocol::{
     encode, ErrorCode, ErrorReply, EventMsg, NetCounters, RobotId, StateMsg, VERSION,
 };
@@ -40,6 +40,8 @@ pub struct NodeConfig {
     pub robot: RobotId,
     /// What uploaded policies must fit.
     pub spec: RobotSpec,
+    /// Keys uploaded policies must be signed by; `None` (the default) accepts unsigned policies.
+    pub trusted_keys: Option<Arc<TrustedKeys>>,
     pub net: NetConfig,
     /// State publication rate (Hz, 0.1..=1000).
     pub state_hz: f64,
@@ -58,6 +60,7 @@ impl NodeConfig {
         NodeConfig {
             robot,
             spec,
+            trusted_keys: None,
             net,
             state_hz: 50.0,
             log_dir: None,
@@ -134,6 +137,7 @@ impl Node {
             robot: robot.clone(),
             link,
             spec: config.spec.clone(),
+            trusted_keys: config.trusted_keys.clone(),
             link_timeout: config.link_timeout,
             counters: Default::default(),
             lease: Mutex::new(LeaseTable::new()),

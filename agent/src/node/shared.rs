@@ -9,7 +9,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use crate::lease::LeaseTable;
 use crate::link::{EventKind, RobotLink};
 use crate::mcap_recorder::{now_ns, Recorder, Topic};
-use crate::policy::RobotSpec;
+use crate::policy::{RobotSpec, TrustedKeys};
 use crate::protocol::{encode, ErrorCode, ErrorReply, NetCounters, RobotId, WireError};
 use crate::replay::ReplayGuard;
 
@@ -49,6 +49,8 @@ pub(crate) struct Shared {
     pub robot: RobotId,
     pub link: Arc<dyn RobotLink>,
     pub spec: RobotSpec,
+    /// Keys an uploaded policy must be signed by; `None` accepts unsigned policies.
+    pub trusted_keys: Option<Arc<TrustedKeys>>,
     pub link_timeout: Duration,
     pub counters: Counters,
     pub lease: Mutex<LeaseTable>,

@@ -44,6 +44,7 @@ fn shared(link: Arc<FakeLink>) -> Shared {
         robot: RobotId::new("r1").expect("valid id"),
         link,
         spec: spec(),
+        trusted_keys: None,
         link_timeout: Duration::from_millis(100),
         counters: Default::default(),
         lease: Mutex::new(LeaseTable::new()),

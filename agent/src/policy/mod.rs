@@ -14,6 +14,7 @@ mod header_checks;
 mod kernel;
 mod meta;
 mod mlp;
+pub mod signature;
 pub mod synth;
 
 #[cfg(test)]
@@ -28,3 +29,4 @@ pub use format::{FORMAT_VERSION, MAGIC, MAX_FILE_BYTES, MAX_HEADER_BYTES};
 pub use kernel::Kernel;
 pub use meta::TrainingMeta;
 pub use mlp::{Activation, Layer, Mlp, Normaliser, MAX_WIDTH};
+pub use signature::{PolicySignature, PublicKey, SecretKey, SignatureError, TrustedKeys};

@@ -94,6 +94,10 @@ pub enum RefusalCode {
     BadUpload,
     /// The policy file failed validation.
     BadPolicy,
+    /// The robot only accepts signed policies (it has trusted keys) and the upload carries no signature.
+    SignatureRequired,
+    /// The signature is by a key the robot does not trust, or does not match the policy bytes.
+    BadSignature,
     /// A log file does not exist.
     NotFound,
     /// The node's own I/O failed (the reason says how).

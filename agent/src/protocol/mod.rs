@@ -30,5 +30,5 @@ pub use messages::{
 };
 pub use transfer::{
     LogFileInfo, LogOp, LogReply, LogRequest, LogResult, PolicyOp, PolicyReply, PolicyRequest,
-    PolicyResult, MAX_CHUNK_BYTES,
+    PolicyResult, WireSignature, MAX_CHUNK_BYTES,
 };

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use super::command::{Auth, RefusalCode};
+use crate::policy::{PolicySignature, SignatureError};
 
 /// Largest decoded chunk in either direction (bytes).
 pub const MAX_CHUNK_BYTES: usize = 256 * 1024;
@@ -30,6 +31,32 @@ pub fn b64_decode(text: &str) -> Result<Vec<u8>, String> {
         .map_err(|e| format!("chunk data is not base64: {e}"))
 }
 
+/// A detached ed25519 signature over the whole policy file (see `policy::signature`), as it travels in `begin`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WireSignature {
+    /// 16 hex digits: the first 8 bytes of the SHA-256 of the signer's public key.
+    pub key_id: String,
+    /// 128 hex digits: the 64-byte signature.
+    pub ed25519: String,
+}
+
+impl From<&PolicySignature> for WireSignature {
+    fn from(s: &PolicySignature) -> WireSignature {
+        WireSignature {
+            key_id: s.key_id.clone(),
+            ed25519: s.signature_hex(),
+        }
+    }
+}
+
+impl TryFrom<&WireSignature> for PolicySignature {
+    type Error = SignatureError;
+    fn try_from(w: &WireSignature) -> Result<PolicySignature, SignatureError> {
+        PolicySignature::from_hex(&w.key_id, &w.ed25519)
+    }
+}
+
 /// A policy operation.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
@@ -39,6 +66,9 @@ pub enum PolicyOp {
         policy_id: String,
         size: u64,
         sha256: String,
+        /// Required by a robot configured with trusted keys; ignored (not checkable) by one without.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        signature: Option<WireSignature>,
     },
     /// The bytes at `offset` (which must equal the bytes received so far) with their own SHA-256.
     Chunk {

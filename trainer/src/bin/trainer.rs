@@ -1,4 +1,5 @@
-//! `trainer`: train a skill with PPO, evaluate a policy in the agent's runtime, export a checkpoint as a policy file.
+//! `trainer`: train a skill with PPO, evaluate a policy in the agent's runtime, export a checkpoint as a policy file;
+//! make signing keys and sign policies; push a policy to robots behind an eval gate and a canary (feature `net`).
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -107,6 +108,140 @@ enum Command {
         #[arg(long, default_value_os_t = Robot::shipped_dir().join("aidin8.toml"))]
         robot: PathBuf,
     },
+    /// Make an ed25519 key pair: OUT.key (secret, mode 0600; never commit it) and OUT.pub (give it to agents'
+    /// --trusted-keys).
+    Keygen {
+        /// Path prefix, e.g. keys/ops.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Sign a policy file: writes POLICY.sig beside it (a detached signature over the whole file).
+    Sign {
+        policy: PathBuf,
+        /// The secret key (from `trainer keygen`).
+        #[arg(long)]
+        key: PathBuf,
+        #[arg(long, default_value_os_t = Robot::shipped_dir().join("aidin8.toml"))]
+        robot: PathBuf,
+    },
+    /// Push a policy to robots over Zenoh: refused without an evaluation at --min-success; with --canary, the
+    /// canary must recover from --falls falls first (rolled back if not). Prints one line per robot; exits non-zero
+    /// on any failure. Sends POLICY.sig along when it exists.
+    #[cfg(feature = "net")]
+    Push(PushCli),
+}
+
+#[cfg(feature = "net")]
+#[derive(clap::Args)]
+struct PushCli {
+    policy: PathBuf,
+    /// A robot id, or `all` (every robot alive).
+    #[arg(long)]
+    to: String,
+    /// Deploy here first and prove it with simulated falls (or real ones on hardware).
+    #[arg(long)]
+    canary: Option<String>,
+    /// Falls the canary must recover from.
+    #[arg(long, default_value_t = 3)]
+    falls: u32,
+    /// Longest one recovery may take (s).
+    #[arg(long, default_value_t = 15.0)]
+    recover_timeout: f64,
+    /// Lowest evaluation success rate (0..=1) a policy needs to be pushed.
+    #[arg(long, default_value_t = trainer::push::DEFAULT_MIN_SUCCESS)]
+    min_success: f64,
+    /// Zenoh endpoint of an agent or router (repeatable); without it and without --zenoh-config: the agent
+    /// binary's default listen endpoint, tcp/127.0.0.1:7447.
+    #[arg(long)]
+    connect: Vec<String>,
+    /// Zenoh json5 config (mode, endpoints, TLS, credentials); --connect overrides its connect endpoints.
+    #[arg(long)]
+    zenoh_config: Option<PathBuf>,
+    /// Operator name on the robots' leases.
+    #[arg(long, default_value = "trainer")]
+    operator: String,
+    /// How long to look for robots (s).
+    #[arg(long, default_value_t = 3.0)]
+    discovery: f64,
+    /// Reply timeout per request (s).
+    #[arg(long, default_value_t = 5.0)]
+    timeout: f64,
+    #[arg(long, default_value_os_t = Robot::shipped_dir().join("aidin8.toml"))]
+    robot: PathBuf,
+}
+
+#[cfg(feature = "net")]
+fn push(a: PushCli) -> Result<()> {
+    use std::time::Duration;
+    use trainer::push::{push, PushArgs, Targets};
+    let secs = |what: &str, s: f64| {
+        if s.is_finite() && s > 0.0 {
+            Ok(Duration::from_secs_f64(s))
+        } else {
+            Err(anyhow::anyhow!(
+                "--{what} must be a positive number of seconds"
+            ))
+        }
+    };
+    let robot = Robot::load(&a.robot)?;
+    let canary = match &a.canary {
+        Some(id) => Some((
+            agent::protocol::RobotId::new(id.clone()).context("--canary")?,
+            agent::client::CanaryPlan {
+                falls: a.falls,
+                recover_timeout: secs("recover-timeout", a.recover_timeout)?,
+                ..Default::default()
+            },
+        )),
+        None => None,
+    };
+    let args = PushArgs {
+        policy: a.policy,
+        to: Targets::parse(&a.to).context("--to")?,
+        canary,
+        min_success: a.min_success,
+        spec: robot_spec(&robot),
+        net: agent::net_config::NetConfig {
+            file: a.zenoh_config.clone(),
+            mode: None,
+            listen: Vec::new(),
+            // A config file's own endpoints stand unless --connect is given.
+            connect: if a.connect.is_empty() && a.zenoh_config.is_none() {
+                vec!["tcp/127.0.0.1:7447".to_string()]
+            } else {
+                a.connect
+            },
+        },
+        operator: a.operator,
+        discovery: secs("discovery", a.discovery)?,
+        timeout: secs("timeout", a.timeout)?,
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("starting tokio")?;
+    let report = rt.block_on(push(&args))?;
+    let e = &report.evidence;
+    eprintln!(
+        "policy {} ({}), eval {:.1} % from {}{}",
+        report.policy_id,
+        report
+            .signed_by
+            .as_deref()
+            .map_or("unsigned".to_string(), |k| format!("signed by {k}")),
+        100.0 * e.success_rate,
+        e.source,
+        e.episodes
+            .map_or(String::new(), |n| format!(" ({n} episodes)"))
+    );
+    for line in report.lines() {
+        println!("{line}");
+    }
+    if !report.ok() {
+        bail!("push failed on at least one robot");
+    }
+    Ok(())
 }
 
 fn main() -> Result<()> {
@@ -239,5 +374,23 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
+        Command::Keygen { out } => {
+            let pair = trainer::keys::keygen(&out)?;
+            println!(
+                "key {}: secret {} (mode 0600; keep it out of git), public {}",
+                pair.key_id,
+                pair.secret.display(),
+                pair.public.display()
+            );
+            Ok(())
+        }
+        Command::Sign { policy, key, robot } => {
+            let robot = Robot::load(&robot)?;
+            let (sig, key_id) = trainer::keys::sign(&policy, &key, &robot_spec(&robot))?;
+            println!("wrote {} (key {key_id})", sig.display());
+            Ok(())
+        }
+        #[cfg(feature = "net")]
+        Command::Push(a) => push(a),
     }
 }
