@@ -16,6 +16,7 @@ mod kernel;
 mod kernel_avx512;
 mod meta;
 mod mlp;
+pub mod signature;
 pub mod synth;
 
 #[cfg(test)]
@@ -30,3 +31,4 @@ pub use format::{FORMAT_VERSION, MAGIC, MAX_FILE_BYTES, MAX_HEADER_BYTES};
 pub use kernel::Kernel;
 pub use meta::TrainingMeta;
 pub use mlp::{Activation, Layer, Mlp, Normaliser, MAX_WIDTH};
+pub use signature::{PolicySignature, PublicKey, SecretKey, SignatureError, TrustedKeys};
