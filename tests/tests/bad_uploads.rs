@@ -61,6 +61,7 @@ async fn upload(
         policy_id: "bad".into(),
         size: announced.len() as u64,
         sha256: sha256_hex(announced),
+        signature: None,
     };
     let upload = match policy_op(c, robot, begin).await {
         PolicyResult::Started { upload, .. } => upload,
