@@ -266,8 +266,8 @@ fn stand_interpolates_to_the_standing_posture() {
     assert!(done.state.height > 0.5, "{}", done.state.height);
 }
 
-/// Sim in the loop. No trained policy ships under policies/ yet, so this checks the mode and timing behaviour of a
-/// drop and a recovery attempt only (an untrained policy), not that the robot gets up.
+/// Sim in the loop: the mode and timing behaviour of a drop onto the back and a recovery attempt with an untrained
+/// policy (that the robot gets up is the next test's, with the shipped stand-up skill).
 #[test]
 fn sim_drop_detects_the_fall_and_auto_recovers_at_the_policy_rate() {
     let cfg = RuntimeConfig {
@@ -299,6 +299,69 @@ fn sim_drop_detects_the_fall_and_auto_recovers_at_the_policy_rate() {
     assert!((later.time - later.tick as f64 * DT).abs() < 1e-6 * later.tick as f64);
     let report = rt.shutdown().unwrap();
     assert!(report.ticks >= later.tick);
+}
+
+/// Sim in the loop with the shipped stand-up skill (`policies/standup.arspol`): in recover mode and put down sitting,
+/// the robot stands up, and the runtime reports the fall and the recovery — tilt and height held — within 5 s of
+/// simulated time.
+#[test]
+fn the_shipped_standup_skill_stands_up_from_sitting() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/standup.arspol");
+    let spec = agent::policy::RobotSpec {
+        name: robot().name().to_string(),
+        obs_dim: sim::OBS_DIM,
+        act_dim: sim::ACTION_DIM,
+    };
+    let policy =
+        PolicyFile::load(&path, &spec).expect("policies/standup.arspol ships with the repository");
+    let (rt, h) = Runtime::spawn(
+        sim_backend(),
+        Some(("standup".into(), policy)),
+        RuntimeConfig::default(),
+    )
+    .unwrap();
+    // The skill acts through the fall and the landing, as in training (auto-recover would hand over only once the
+    // fall is detected, after a limp landing: a start it never saw).
+    // The free-running simulated clock may let the robot sag while damped before the command lands: wait until
+    // the skill stands, then start from a clean event queue.
+    h.command(Command::Recover, T).unwrap();
+    let h_ok = robot().success_height();
+    wait_for(&h, "the skill stands", |s| {
+        !s.fallen && s.state.height > h_ok
+    });
+    events(&h);
+    // Put down sitting, legs folded under the body and the base below the fall height (0.3 m): it must stand up.
+    let drop = Command::Disturb(Disturbance::Drop {
+        height: 0.29,
+        rpy: [0.12, -0.08, 0.3],
+        q: Some(*robot().sitting()),
+    });
+    let dropped = h.command(drop, T).unwrap();
+    let window = (5.0 / DT) as u64;
+    let end = wait_for(&h, "5 s after the drop", |s| {
+        s.tick >= dropped.tick + window
+    });
+    let ev = events(&h);
+    let fell = ev.iter().find_map(|e| match e {
+        Event::FallDetected { tick } if *tick >= dropped.tick => Some(*tick),
+        _ => None,
+    });
+    let recovered = ev.iter().find_map(|e| match e {
+        Event::Recovered { tick, duration_s } if *tick >= dropped.tick => {
+            Some((*tick, *duration_s))
+        }
+        _ => None,
+    });
+    assert!(fell.is_some(), "the drop is detected as a fall: {ev:?}");
+    let (tick, duration_s) =
+        recovered.unwrap_or_else(|| panic!("no recovery within 5 s: {end:?}\n{ev:?}"));
+    assert!(tick <= dropped.tick + window && duration_s > 0.0 && duration_s < 5.0);
+    assert!(
+        end.state.height > h_ok,
+        "still standing: {}",
+        end.state.height
+    );
+    rt.shutdown().unwrap();
 }
 
 /// Fake hardware whose bus fails from the 50th period on.

@@ -84,13 +84,13 @@ pub struct FoundPolicy {
     pub origin: &'static str,
 }
 
-/// The shipped `policies/ars.arspol` under one of `roots`, else the newest `runs/*/policy.arspol`, else none.
+/// The first shipped policy (`agent::policy::SHIPPED_POLICIES`: ARS, then the stand-up skill) under one of `roots`,
+/// else the newest `runs/*/policy.arspol`, else none.
 pub fn find_policy(roots: &[PathBuf]) -> Option<FoundPolicy> {
-    for root in roots {
-        let shipped = root.join("policies/ars.arspol");
-        if shipped.is_file() {
+    for file in agent::policy::SHIPPED_POLICIES {
+        if let Some(path) = roots.iter().map(|r| r.join(file)).find(|p| p.is_file()) {
             return Some(FoundPolicy {
-                path: shipped,
+                path,
                 origin: "shipped",
             });
         }
@@ -403,8 +403,17 @@ mod tests {
             Some((dir.join("runs/b/policy.arspol"), "newest training run"))
         );
         assert!(std::fs::create_dir_all(dir.join("policies")).is_ok());
+        assert!(std::fs::write(dir.join("policies/standup.arspol"), b"s").is_ok());
+        assert_eq!(
+            find_policy(&roots).map(|f| (f.path, f.origin)),
+            Some((dir.join("policies/standup.arspol"), "shipped"))
+        );
         assert!(std::fs::write(dir.join("policies/ars.arspol"), b"z").is_ok());
-        assert_eq!(find_policy(&roots).map(|f| f.origin), Some("shipped"));
+        assert_eq!(
+            find_policy(&roots).map(|f| (f.path, f.origin)),
+            Some((dir.join("policies/ars.arspol"), "shipped")),
+            "ARS before the stand-up skill"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

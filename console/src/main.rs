@@ -129,7 +129,7 @@ async fn demo(cli: &Cli, args: &DemoArgs) -> anyhow::Result<Exit> {
                 }
                 None => (
                     Tone::Refused,
-                    format!("demo: {} robots, no policy found (policies/ars.arspol, runs/*/policy.arspol): recover will be refused", opts.robots),
+                    format!("demo: {} robots, no policy found (policies/ars.arspol, policies/standup.arspol, runs/*/policy.arspol): recover will be refused", opts.robots),
                 ),
             };
             let ui_args = UiArgs {

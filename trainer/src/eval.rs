@@ -1,5 +1,5 @@
 //! Evaluation of a policy in the agent's own runtime (`agent::policy::Controller`): success rate (base above the
-//! success height within 5 s of the start, held for 0.5 s), time to recover, and the smoothness measures of the
+//! success height within 5 s of the start, held for 0.5 s, counted from the first touchdown), time to recover, and the smoothness measures of the
 //! paper's Table 4 — σ of the action rate a_t − a_{t−1} and of the joint acceleration, overall and per joint.
 
 use agent::policy::Controller;
@@ -107,7 +107,14 @@ pub struct EvalReport {
     /// Share of (step, leg) pairs with |τ_hip − τ_knee| above the hip motor's limit (paper Fig. 9).
     #[serde(default)]
     pub hip_limit_exceeded: f64,
+    /// Share of episodes that end feet-down — the base tilted at most [`FEET_DOWN_TILT`] from upright for the last
+    /// `hold` seconds, whatever the height: the self-right skill's measure.
+    #[serde(default)]
+    pub feet_down_rate: f64,
 }
+
+/// The largest tilt of the base's up axis from vertical (rad) that counts as feet-down: 30°.
+pub const FEET_DOWN_TILT: f32 = std::f32::consts::FRAC_PI_6;
 
 /// Running first and second moments, per joint.
 #[derive(Clone, Copy, Default)]
@@ -160,6 +167,7 @@ impl Moments {
 struct Episode {
     recovered_at: Option<f32>,
     ended_up: bool,
+    ended_feet_down: bool,
     hip_exceeded: u64,
     leg_steps: u64,
     action_rate: Moments,
@@ -187,6 +195,9 @@ fn run_episode(
     let hold_steps = (cfg.hold / dt).round().max(1.0) as usize;
     let h = robot.success_height();
     let (mut above_since, mut recovered_at) = (None, None);
+    let mut level_since = None;
+    let mut landed = false;
+    let level_gz = -FEET_DOWN_TILT.cos();
     let (mut action_rate, mut qdd) = (Moments::default(), Moments::default());
     let kick_step = cfg.kick.as_ref().map(|k| (k.at / dt).round() as usize);
     let hip_limit = robot.actuators().hip_torque_limit;
@@ -214,7 +225,10 @@ fn run_episode(
             .filter(|l| (tau[3 * l + 1] - tau[3 * l + 2]).abs() > hip_limit)
             .count() as u64;
         leg_steps += sim::NUM_LEGS as u64;
-        if env.state().height > h {
+        // Recovery counts from touchdown: a drop starts above the success height, and half a second of falling
+        // and landing on the feet is not a stand-up.
+        landed |= env.state().terrain_contacts > 0;
+        if landed && env.state().height > h {
             let since = *above_since.get_or_insert(k);
             if recovered_at.is_none()
                 && k + 1 - since >= hold_steps
@@ -225,11 +239,18 @@ fn run_episode(
         } else {
             above_since = None;
         }
+        if env.state().projected_gravity[2] <= level_gz {
+            level_since.get_or_insert(k);
+        } else {
+            level_since = None;
+        }
     }
     let ended_up = above_since.is_some_and(|since| last_k + 1 - since >= hold_steps);
+    let ended_feet_down = level_since.is_some_and(|since| last_k + 1 - since >= hold_steps);
     Episode {
         recovered_at,
         ended_up,
+        ended_feet_down,
         hip_exceeded,
         leg_steps,
         action_rate,
@@ -284,6 +305,8 @@ pub fn evaluate(controller: &Controller, robot: Arc<Robot>, cfg: &EvalConfig) ->
             / cfg.episodes.max(1) as f64,
         hip_limit_exceeded: episodes.iter().map(|e| e.hip_exceeded).sum::<u64>() as f64
             / episodes.iter().map(|e| e.leg_steps).sum::<u64>().max(1) as f64,
+        feet_down_rate: episodes.iter().filter(|e| e.ended_feet_down).count() as f64
+            / cfg.episodes.max(1) as f64,
     }
 }
 
@@ -297,6 +320,7 @@ impl EvalReport {
              success (>{:.2} s hold within {:.1} s)  {}/{} = {:.1} %\n\
              time to recover (s)  mean {:.2}  p50 {:.2}  p90 {:.2}\n\
              up at the end        {:.1} %\n\
+             feet-down at the end {:.1} %\n\
              σ action rate        {:.4}\n\
              σ joint accel        {:.2} rad/s²\n\
              hip limit exceeded   {:.2} % of leg-steps\n",
@@ -311,6 +335,7 @@ impl EvalReport {
             t.p50,
             t.p90,
             100.0 * self.end_up_rate,
+            100.0 * self.feet_down_rate,
             self.sigma_action_rate,
             self.sigma_joint_acceleration,
             100.0 * self.hip_limit_exceeded
@@ -339,6 +364,7 @@ mod tests {
         );
         assert_eq!(good.successes, 6, "{}", good.table());
         assert_eq!(good.end_up_rate, 1.0);
+        assert_eq!(good.feet_down_rate, 1.0);
         assert!(good.time_to_recover_s.p90 < 0.1);
         // A hard sideways kick knocks the stiff posture tracker over: it ends down.
         let kicked = evaluate(
@@ -351,6 +377,11 @@ mod tests {
             },
         );
         assert!(kicked.end_up_rate < 0.5, "{}", kicked.table());
+        assert!(
+            kicked.feet_down_rate < 0.5,
+            "it cannot right itself: {}",
+            kicked.table()
+        );
         let drops = EvalConfig {
             init: InitKind::RandomDrop,
             ..cfg

@@ -28,10 +28,21 @@ impl ControllerTeacher {
 }
 
 impl Teacher for ControllerTeacher {
+    /// The teacher's actions clipped as the env clips them (±[`sim::action::ACTION_CLIP`]): beyond the clip an
+    /// action has no further effect, and an unclipped label there (a tracker far from its posture asks for ±30)
+    /// would dominate the squared loss with a difference the robot never feels.
     fn label(&mut self, raw_obs: &[f32], out: &mut [f32]) {
         let (od, ad) = (self.controller.obs_dim(), self.controller.act_dim());
+        let clip = sim::action::ACTION_CLIP;
         for (o, a) in raw_obs.chunks_exact(od).zip(out.chunks_exact_mut(ad)) {
             self.controller.act(o, &mut self.scratch, a);
+            for v in a.iter_mut() {
+                *v = if v.is_finite() {
+                    v.clamp(-clip, clip)
+                } else {
+                    0.0
+                };
+            }
         }
     }
 }
@@ -52,6 +63,26 @@ pub fn imitation_loss(mean: Tensor<2>, teacher: Tensor<2>) -> Tensor<1> {
 mod tests {
     use super::*;
     use burn::tensor::{Device, TensorData};
+
+    #[test]
+    fn labels_are_clipped_as_the_env_clips_actions() {
+        let robot = sim::Robot::aidin8().unwrap();
+        // Gain 10 far from the posture: the tracker asks for up to 10·2.4 = 24 at a folded knee.
+        let mut t =
+            ControllerTeacher::new(crate::scripted::pose_tracker("t", robot.standing(), 10.0));
+        let mut obs = vec![0.0; sim::OBS_DIM];
+        obs[sim::observation::layout::Q..][..sim::NUM_JOINTS].copy_from_slice(robot.sitting());
+        let mut a = vec![0.0; sim::ACTION_DIM];
+        t.label(&obs, &mut a);
+        let clip = sim::action::ACTION_CLIP;
+        assert!(a.iter().all(|v| v.abs() <= clip), "{a:?}");
+        assert!(
+            a.iter().any(|v| v.abs() == clip),
+            "some joint is beyond the clip: {a:?}"
+        );
+        // Within the clip a label is the teacher's own action: the scapulae are at their posture.
+        assert_eq!(a[0], 0.0);
+    }
 
     #[test]
     fn zero_when_the_student_equals_the_teacher_and_the_gradient_is_analytic() {

@@ -27,12 +27,15 @@ pub struct Preset {
 }
 
 /// A warm start: for the first `iterations`, the loss gets β·‖π_ref(s) − π(s)‖² with β falling linearly from
-/// `beta` to 0, where π_ref drives every joint straight to the task's posture (`scripted::pose_tracker`).
+/// `beta` to 0, where π_ref drives every joint to the task's posture, the legs leaning against the base's tilt by
+/// `balance` (`scripted::balance_tracker`; zero gains: straight to the posture).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WarmStart {
     pub beta: f32,
     pub iterations: u64,
+    #[serde(default)]
+    pub balance: crate::scripted::Balance,
 }
 
 impl WarmStart {
@@ -93,6 +96,13 @@ impl Preset {
                     w.beta, w.iterations
                 )));
             }
+            let b = w.balance;
+            let gains = [b.k_roll, b.k_pitch, b.d_roll, b.d_pitch, b.level];
+            if !gains.iter().all(|k| k.is_finite() && k.abs() <= 10.0) {
+                return Err(invalid(format!(
+                    "warm_start.balance gains must be within ±10, got {b:?}"
+                )));
+            }
         }
         if let Some(sizes) = &p.pipeline {
             sizes.validate().map_err(invalid)?;
@@ -132,6 +142,26 @@ mod tests {
         assert!(Preset::parse(&format!("{base}beta = 0.0\niterations = 5"), "t").is_err());
         assert!(Preset::parse(&format!("{base}beta = 1.0\niterations = 0"), "t").is_err());
         assert!(Preset::parse(&format!("{base}beta = 1.0\niterations = 5"), "t").is_ok());
+        let lean = |b: &str| {
+            Preset::parse(
+                &format!("{base}beta = 1.0\niterations = 5\nbalance = {b}"),
+                "t",
+            )
+        };
+        assert_eq!(
+            lean("{ k_roll = 1.0 }")
+                .unwrap()
+                .warm_start
+                .unwrap()
+                .balance,
+            crate::scripted::Balance {
+                k_roll: 1.0,
+                ..Default::default()
+            }
+        );
+        assert!(lean("{ k_roll = 19.0 }").is_err());
+        assert!(lean("{ k_roll = nan }").is_err());
+        assert!(lean("{ k_yaw = 1.0 }").is_err());
     }
 
     #[test]

@@ -28,6 +28,9 @@ pub struct CollectStats {
     pub mean_episode_return: Option<f64>,
     pub env_stats: Vec<(String, f64)>,
     pub seconds: f64,
+    /// Of `seconds`, the time inside the env's `step` (the physics and rewards); the rest is inference, sampling,
+    /// the teacher's labels and bookkeeping.
+    pub env_seconds: f64,
 }
 
 /// Host-side buffers reused by every rollout step.
@@ -105,6 +108,7 @@ impl Ppo {
         let policy = self.model.valid();
         let gamma = self.config.gamma;
         let (mut reward_sum, mut episodes, mut return_sum) = (0.0f64, 0usize, 0.0f64);
+        let mut env_seconds = 0.0;
         // The previous rollout already counted these observations (its last step's next obs).
         let first = self.normalizer.as_ref().is_some_and(|n| n.count() == 0.0);
         self.observe(env, first);
@@ -128,12 +132,14 @@ impl Ppo {
             storage.values[rows.clone()].copy_from_slice(&values);
 
             let b = &mut self.buffers;
+            let stepping = Instant::now();
             env.step(
                 &b.actions,
                 &mut b.rewards,
                 &mut b.time_outs,
                 &mut b.terminal_obs,
             );
+            env_seconds += stepping.elapsed().as_secs_f64();
             for i in 0..n {
                 reward_sum += b.rewards[i] as f64;
                 b.episode_return[i] += b.rewards[i] as f64;
@@ -169,6 +175,7 @@ impl Ppo {
             mean_episode_return: (episodes > 0).then(|| return_sum / episodes as f64),
             env_stats: env.drain_stats(),
             seconds: start.elapsed().as_secs_f64(),
+            env_seconds,
         })
     }
 

@@ -8,11 +8,61 @@ use sim::{ACTION_DIM, NUM_JOINTS, OBS_DIM};
 /// A linear policy that drives every joint straight to `posture`: a = gain·(q* − q), so that with the action scale
 /// 0.1 and gain 10 the PD target is the posture itself (until the action clip bounds each step's move).
 pub fn pose_tracker(name: &str, posture: &[f32; NUM_JOINTS], gain: f32) -> Controller {
+    balance_tracker(name, posture, gain, Balance::default())
+}
+
+/// How far the legs swing with the base's tilt: the leg angle that keeps a leg vertical in the world is −roll at the
+/// scapula and −pitch at the hip, i.e. `g_y` and `−g_x` of the projected gravity (unit vector, body frame) for
+/// small tilts; a gain above 1 steps the feet out beyond the vertical, toward the fall.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Balance {
+    pub k_roll: f32,
+    pub k_pitch: f32,
+    /// Rate terms: the scapulae move by −d_roll·ω_x and the hips by −d_pitch·ω_y (rad per rad/s, body frame).
+    pub d_roll: f32,
+    pub d_pitch: f32,
+    /// Levelling: each leg extends by `level`·(s·g_y + f·g_x) rad of knee (the hip follows by half, keeping the
+    /// foot under it), s = +1 left / −1 right, f = +1 front / −1 hind: the low side pushes, the high side gives.
+    pub level: f32,
+}
+
+/// [`pose_tracker`] whose target posture leans the legs against the tilt: q* + (k_roll·g_y at each scapula,
+/// −k_pitch·g_x at each hip). A posture held with the legs fixed in the body frame topples once the centre of mass
+/// leaves the ±0.22 m stance (≈ 20° of roll at 0.6 m); legs kept under the body in the world do not.
+pub fn balance_tracker(
+    name: &str,
+    posture: &[f32; NUM_JOINTS],
+    gain: f32,
+    balance: Balance,
+) -> Controller {
     let mut weights = vec![0.0; ACTION_DIM * OBS_DIM];
     let mut bias = vec![0.0; ACTION_DIM];
     for j in 0..ACTION_DIM {
         weights[j * OBS_DIM + layout::Q + j] = -gain;
         bias[j] = gain * posture[j];
+        let leg = j / 3;
+        let side = if leg % 2 == 0 { 1.0 } else { -1.0 };
+        let front = if leg < 2 { 1.0 } else { -1.0 };
+        // Extending a front leg opens its knee toward 0 (+) and its hip toward 0 (−); a hind leg the other way.
+        let extend = match j % 3 {
+            1 => -0.5 * front,
+            2 => front,
+            _ => 0.0,
+        };
+        weights[j * OBS_DIM + layout::GRAVITY + 1] += gain * balance.level * extend * side;
+        weights[j * OBS_DIM + layout::GRAVITY] += gain * balance.level * extend * front;
+        match j % 3 {
+            0 => {
+                weights[j * OBS_DIM + layout::GRAVITY + 1] += gain * balance.k_roll;
+                weights[j * OBS_DIM + layout::ANG_VEL] = -gain * balance.d_roll;
+            }
+            1 => {
+                weights[j * OBS_DIM + layout::GRAVITY] += -gain * balance.k_pitch;
+                weights[j * OBS_DIM + layout::ANG_VEL + 1] = -gain * balance.d_pitch;
+            }
+            _ => {}
+        }
     }
     let mlp = Mlp::new(
         name,
@@ -48,5 +98,42 @@ mod tests {
         for j in 0..NUM_JOINTS {
             assert!((target[j] - posture[j]).abs() < 1e-5, "joint {j}");
         }
+    }
+
+    #[test]
+    fn the_balance_terms_lean_and_level_the_legs() {
+        let robot = sim::Robot::aidin8().unwrap();
+        let b = Balance {
+            k_roll: 1.0,
+            k_pitch: 0.5,
+            level: 3.0,
+            ..Balance::default()
+        };
+        let c = balance_tracker("b", robot.standing(), 10.0, b);
+        // Standing on the posture, the base rolled left side up (g_y < 0) and pitched nose down (g_x > 0).
+        let (gx, gy) = (0.1f32, -0.2f32);
+        let mut obs = [0.0; OBS_DIM];
+        obs[layout::Q..layout::Q + NUM_JOINTS].copy_from_slice(robot.standing());
+        obs[layout::GRAVITY..layout::GRAVITY + 3].copy_from_slice(&[gx, gy, -0.97]);
+        let mut a = [0.0; ACTION_DIM];
+        c.act(&obs, &mut c.scratch(), &mut a);
+        let offset: Vec<f32> = a.iter().map(|v| v * sim::action::ACTION_SCALE).collect();
+        for leg in 0..4 {
+            let side = if leg % 2 == 0 { 1.0 } else { -1.0 };
+            let front = if leg < 2 { 1.0 } else { -1.0 };
+            let extend = 3.0 * (side * gy + front * gx);
+            let near = |x: f32, y: f32| (x - y).abs() < 1e-5;
+            assert!(
+                near(offset[3 * leg], gy),
+                "scapula of leg {leg} leans with the roll"
+            );
+            assert!(
+                near(offset[3 * leg + 1], -0.5 * gx - 0.5 * front * extend),
+                "hip {leg}"
+            );
+            assert!(near(offset[3 * leg + 2], front * extend), "knee {leg}");
+        }
+        // The high (left) front leg gives, the low (right) hind leg pushes.
+        assert!(offset[2] < 0.0 && offset[11] < 0.0, "{offset:?}");
     }
 }

@@ -7,7 +7,7 @@ use crate::imitation::ControllerTeacher;
 use crate::policy_io::{single_policy, to_mlp};
 use crate::preset::{Preset, PresetError};
 use crate::robot_env::RobotEnv;
-use crate::scripted::pose_tracker;
+use crate::scripted::balance_tracker;
 use crate::selector_env::{SelectorEnv, SelectorEnvError};
 use crate::task::{TaskConfig, TaskError};
 use crate::vec_env::VecEnv;
@@ -125,6 +125,9 @@ pub struct TrainSummary {
     pub samples: u64,
     pub wall_s: f64,
     pub collect_s: f64,
+    /// Of `collect_s`, the time in the simulator (`VecEnv::step`); the rest is mostly policy inference.
+    #[serde(default)]
+    pub sim_s: f64,
     pub update_s: f64,
     pub stopped_early: bool,
     pub policy: Option<PathBuf>,
@@ -256,17 +259,17 @@ pub fn run_stage(
         .map_err(io(&metrics))?;
     let t0 = Instant::now();
     let per_iter = (preset.num_envs * preset.ppo.horizon) as u64;
-    let (mut collect_s, mut update_s) = (0.0, 0.0);
+    let (mut collect_s, mut sim_s, mut update_s) = (0.0, 0.0, 0.0);
     let mut stopped_early = false;
     while ppo.iteration() < total {
         let warm_start = preset
             .warm_start
             .as_ref()
             .filter(|_| args.teacher.is_none());
-        match warm_start.and_then(|w| w.beta_at(ppo.iteration())) {
-            Some(beta) if !ppo.set_imitation_beta(beta) => {
+        match warm_start.and_then(|w| Some((w, w.beta_at(ppo.iteration())?))) {
+            Some((w, beta)) if !ppo.set_imitation_beta(beta) => {
                 let posture = task.q_task(&args.robot);
-                let reference = pose_tracker("warm-start", &posture, 10.0);
+                let reference = balance_tracker("warm-start", &posture, 10.0, w.balance);
                 ppo.set_teacher(Box::new(ControllerTeacher::new(reference)), beta)?;
             }
             Some(_) => {}
@@ -276,6 +279,7 @@ pub fn run_stage(
         let c = ppo.collect(env.as_mut())?;
         let u = ppo.update()?;
         collect_s += c.seconds;
+        sim_s += c.env_seconds;
         update_s += u.seconds;
         let it = ppo.iteration();
         let stats: serde_json::Map<String, serde_json::Value> = c
@@ -290,6 +294,7 @@ pub fn run_stage(
             "samples": it * per_iter,
             "wall_s": t0.elapsed().as_secs_f64(),
             "collect_s": c.seconds,
+            "sim_s": c.env_seconds,
             "update_s": u.seconds,
             "samples_per_s": sps,
             "mean_reward": c.mean_reward,
@@ -360,6 +365,7 @@ pub fn run_stage(
         samples: ppo.iteration() * per_iter,
         wall_s: t0.elapsed().as_secs_f64(),
         collect_s,
+        sim_s,
         update_s,
         stopped_early,
         policy,

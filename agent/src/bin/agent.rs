@@ -191,8 +191,11 @@ fn main() -> Result<()> {
     Ok(())
 }
 
-/// The policy a fresh clone runs: `policies/ars.arspol` in the workspace, when it is there.
+/// The policy a fresh clone runs: the first of `agent::policy::SHIPPED_POLICIES` in the workspace that is there.
 fn shipped_policy() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../policies/ars.arspol");
-    p.exists().then_some(p)
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    agent::policy::SHIPPED_POLICIES
+        .iter()
+        .map(|p| root.join(p))
+        .find(|p| p.exists())
 }

@@ -32,3 +32,7 @@ pub use kernel::Kernel;
 pub use meta::TrainingMeta;
 pub use mlp::{Activation, Layer, Mlp, Normaliser, MAX_WIDTH};
 pub use signature::{PolicySignature, PublicKey, SecretKey, SignatureError, TrustedKeys};
+
+/// The policies a clone ships, relative to the workspace root, best first: the single-network ARS controller, then the
+/// stand-up skill (recovers from nearly upright falls only) until ARS is trained and committed.
+pub const SHIPPED_POLICIES: [&str; 2] = ["policies/ars.arspol", "policies/standup.arspol"];

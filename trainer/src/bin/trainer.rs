@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use trainer::eval::{evaluate, EvalConfig};
 use trainer::policy_io::robot_spec;
-use trainer::scripted::{limp, pose_tracker};
+use trainer::scripted::{balance_tracker, limp, Balance};
 use trainer::train::{export, train, TrainArgs};
 
 #[derive(Parser)]
@@ -118,6 +118,30 @@ enum Command {
         /// Gain of the scripted tracker: a = gain·(q* − q); 10 puts the PD target on the posture.
         #[arg(long, default_value_t = 10.0, requires = "scripted")]
         gain: f32,
+        /// Lean the scripted tracker's legs against the base's roll (scapulae) by this gain; 1: vertical in the world.
+        #[arg(
+            long,
+            default_value_t = 0.0,
+            requires = "scripted",
+            allow_negative_numbers = true
+        )]
+        k_roll: f32,
+        /// Lean the scripted tracker's legs against the base's pitch (hips) by this gain.
+        #[arg(
+            long,
+            default_value_t = 0.0,
+            requires = "scripted",
+            allow_negative_numbers = true
+        )]
+        k_pitch: f32,
+        /// Level the scripted tracker's base: the low side's legs extend by this gain (knee rad per unit of tilt).
+        #[arg(
+            long,
+            default_value_t = 0.0,
+            requires = "scripted",
+            allow_negative_numbers = true
+        )]
+        level: f32,
         #[arg(long, default_value_t = 200)]
         episodes: usize,
         #[arg(long, value_enum, default_value_t = Init::Drop)]
@@ -388,6 +412,9 @@ fn main() -> Result<()> {
             policy,
             scripted,
             gain,
+            k_roll,
+            k_pitch,
+            level,
             episodes,
             init,
             task,
@@ -401,6 +428,18 @@ fn main() -> Result<()> {
             if !(gain.is_finite() && gain >= 0.0) {
                 bail!("--gain must be a finite number >= 0, got {gain}");
             }
+            if ![k_roll, k_pitch, level]
+                .iter()
+                .all(|k| k.is_finite() && k.abs() <= 10.0)
+            {
+                bail!("--k-roll, --k-pitch and --level must be within ±10, got {k_roll}, {k_pitch} and {level}");
+            }
+            let balance = Balance {
+                k_roll,
+                k_pitch,
+                level,
+                ..Balance::default()
+            };
             let robot = Arc::new(Robot::load(&robot)?);
             let controller = match (policy, scripted) {
                 (Some(policy), _) => agent::policy::PolicyFile::load(&policy, &robot_spec(&robot))
@@ -408,9 +447,11 @@ fn main() -> Result<()> {
                     .controller()
                     .clone(),
                 (None, Some(Scripted::Standing)) => {
-                    pose_tracker("standing", robot.standing(), gain)
+                    balance_tracker("standing", robot.standing(), gain, balance)
                 }
-                (None, Some(Scripted::Sitting)) => pose_tracker("sitting", robot.sitting(), gain),
+                (None, Some(Scripted::Sitting)) => {
+                    balance_tracker("sitting", robot.sitting(), gain, balance)
+                }
                 (None, Some(Scripted::Limp)) => limp(),
                 (None, None) => bail!("give --policy or --scripted"),
             };
