@@ -1,8 +1,6 @@
 //! The node and the client library over real Zenoh sessions on loopback TCP (no scouting): commands, leases, bad
 //! payloads, state and events, liveliness, policy deploy and log pull with resume.
 
-use std::net::TcpListener;
-use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -10,49 +8,23 @@ use agent::client::{Client, ClientError, Presence};
 use agent::fake_link::FakeLink;
 use agent::link::{EventKind, Mode, RobotLink};
 use agent::net_config::NetConfig;
-use agent::node::{Node, NodeConfig};
-use agent::policy::synth::random_mlp;
-use agent::policy::{Controller, PolicyFile, RobotSpec, TrainingMeta};
 use agent::protocol::{CommandResult, ErrorCode, RefusalCode, RobotId, WireCommand};
 
-fn spec() -> RobotSpec {
-    RobotSpec {
-        name: "aidin8".into(),
-        obs_dim: 45,
-        act_dim: 12,
-    }
-}
+mod common;
+use common::net::{self, rid, start_node};
 
-fn policy_bytes(seed: u64) -> Vec<u8> {
-    let joints = (0..12).map(|i| format!("j{i}")).collect();
-    let actor = random_mlp("actor", &[45, 512, 256, 128, 12], true, seed).expect("valid network");
-    PolicyFile::new(
-        "aidin8",
-        joints,
-        0.1,
-        Controller::single(actor),
-        TrainingMeta::default(),
-    )
-    .and_then(|p| p.to_bytes())
-    .expect("valid policy")
+const WIDE: [usize; 5] = [45, 512, 256, 128, 12];
+
+fn r1() -> RobotId {
+    rid("r1")
 }
 
 fn endpoint() -> String {
-    let port = TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port");
-    format!("tcp/127.0.0.1:{port}")
+    net::endpoint("tcp")
 }
 
-fn r1() -> RobotId {
-    RobotId::new("r1").expect("valid id")
-}
-
-async fn start_node(ep: &str, link: Arc<FakeLink>, log_dir: Option<&Path>) -> Node {
-    let mut cfg = NodeConfig::new(r1(), spec(), NetConfig::loopback(&[ep], &[]));
-    cfg.log_dir = log_dir.map(Path::to_path_buf);
-    Node::start(cfg, link).await.expect("node starts")
+fn policy_bytes(seed: u64) -> Vec<u8> {
+    net::policy_bytes(&WIDE, seed)
 }
 
 async fn client(ep: &str, operator: &str) -> Client {
@@ -86,7 +58,7 @@ fn refused_code(r: Result<CommandResult, ClientError>) -> RefusalCode {
 async fn commands_round_trip_with_acks_refusals_and_error_replies() {
     let ep = endpoint();
     let link = Arc::new(FakeLink::new("p0"));
-    let node = start_node(&ep, link.clone(), None).await;
+    let node = start_node("r1", NetConfig::loopback(&[&ep], &[]), link.clone(), |_| {}).await;
     let ann = client(&ep, "ann").await;
     let robot = r1();
     assert_eq!(
@@ -129,7 +101,7 @@ async fn commands_round_trip_with_acks_refusals_and_error_replies() {
 async fn lease_conflict_take_over_event_and_estop_from_anyone() {
     let ep = endpoint();
     let link = Arc::new(FakeLink::new("p0"));
-    let node = start_node(&ep, link.clone(), None).await;
+    let node = start_node("r1", NetConfig::loopback(&[&ep], &[]), link.clone(), |_| {}).await;
     let (ann, bob) = (client(&ep, "ann").await, client(&ep, "bob").await);
     let robot = r1();
     let mut events = ann.subscribe_events(&robot).await.expect("subscribe");
@@ -187,8 +159,7 @@ async fn state_is_published_and_liveliness_tracks_the_robot() {
         .expect("client");
     let mut watch = watcher.watch_robots().await.expect("watch");
     let link = Arc::new(FakeLink::new("p0"));
-    let cfg = NodeConfig::new(r1(), spec(), NetConfig::loopback(&[], &[&ep]));
-    let node = Node::start(cfg, link).await.expect("node starts");
+    let node = start_node("r1", NetConfig::loopback(&[], &[&ep]), link, |_| {}).await;
     assert_eq!(next(&mut watch).await, Some(Presence::Appeared(r1())));
     let mut state = watcher.subscribe_state(&r1()).await.expect("subscribe");
     let a = tokio::time::timeout(Duration::from_secs(5), state.next())
@@ -215,7 +186,7 @@ async fn state_is_published_and_liveliness_tracks_the_robot() {
 async fn a_policy_deploys_in_chunks_a_bad_one_is_refused_and_rollback_works() {
     let ep = endpoint();
     let link = Arc::new(FakeLink::new("p0"));
-    let node = start_node(&ep, link.clone(), None).await;
+    let node = start_node("r1", NetConfig::loopback(&[&ep], &[]), link.clone(), |_| {}).await;
     let ann = client(&ep, "ann").await;
     let robot = r1();
     let good = policy_bytes(3);
@@ -274,7 +245,12 @@ async fn a_log_is_pulled_byte_exact_with_a_resume_in_the_middle() {
         .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
         .collect();
     std::fs::write(logs.path().join("r1-1.mcap"), &blob).expect("write log");
-    let node = start_node(&ep, Arc::new(FakeLink::new("p0")), Some(logs.path())).await;
+    let net = NetConfig::loopback(&[&ep], &[]);
+    let log_dir = logs.path().to_path_buf();
+    let node = start_node("r1", net, Arc::new(FakeLink::new("p0")), |c| {
+        c.log_dir = Some(log_dir)
+    })
+    .await;
     let ann = client(&ep, "ann").await;
     let robot = r1();
     let files = ann.list_logs(&robot).await.expect("list");

@@ -7,7 +7,6 @@
 //! plain TCP) a client cannot even connect; an operator can command a robot but not deploy to it; the trainer can
 //! deploy; an agent cannot command another robot (nor its own: agents only serve).
 
-use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
@@ -16,47 +15,23 @@ use agent::client::{Client, ClientError};
 use agent::fake_link::FakeLink;
 use agent::link::RobotLink;
 use agent::net_config::NetConfig;
-use agent::node::{Node, NodeConfig};
-use agent::policy::synth::random_mlp;
-use agent::policy::{Controller, PolicyFile, RobotSpec, TrainingMeta};
-use agent::protocol::{RobotId, WireCommand};
+use agent::node::Node;
+use agent::protocol::WireCommand;
 use rcgen::{
     BasicConstraints, CertificateParams, DnType, ExtendedKeyUsagePurpose, IsCa, Issuer, KeyPair,
     KeyUsagePurpose,
 };
 
-fn spec() -> RobotSpec {
-    RobotSpec {
-        name: "aidin8".into(),
-        obs_dim: 45,
-        act_dim: 12,
-    }
-}
+mod common;
+use common::net as net_fixtures;
+use common::net::{rid as id, start_node};
 
 fn policy_bytes() -> Vec<u8> {
-    let joints = (0..12).map(|i| format!("j{i}")).collect();
-    let actor = random_mlp("actor", &[45, 16, 12], true, 1).expect("net");
-    PolicyFile::new(
-        "aidin8",
-        joints,
-        0.1,
-        Controller::single(actor),
-        TrainingMeta::default(),
-    )
-    .and_then(|p| p.to_bytes())
-    .expect("policy")
+    net_fixtures::policy_bytes(&[45, 16, 12], 1)
 }
 
 fn tls_endpoint() -> String {
-    let port = TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port");
-    format!("tls/127.0.0.1:{port}")
-}
-
-fn id(s: &str) -> RobotId {
-    RobotId::new(s).expect("id")
+    net_fixtures::endpoint("tls")
 }
 
 fn write(path: &Path, text: &str) {
@@ -221,10 +196,7 @@ async fn router(dir: &Path, ep: &str) -> zenoh::Session {
 }
 
 async fn agent_node(dir: &Path, config: &str, robot: &str, ep: &str, link: Arc<FakeLink>) -> Node {
-    let cfg = NodeConfig::new(id(robot), spec(), net(dir, config, ep));
-    Node::start(cfg, link)
-        .await
-        .expect("agent joins through the router")
+    start_node(robot, net(dir, config, ep), link, |_| {}).await
 }
 
 async fn client(dir: &Path, config: &str, operator: &str, ep: &str) -> Client {

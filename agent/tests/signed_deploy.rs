@@ -3,7 +3,6 @@
 //! without trusted keys behaves as before. The `agent` binary checks its start-up policy's signature. Key files that do
 //! not parse say why.
 
-use std::net::TcpListener;
 use std::process::{Command, Stdio};
 use std::sync::Arc;
 use std::time::Duration;
@@ -12,52 +11,29 @@ use agent::client::{Client, ClientError};
 use agent::fake_link::FakeLink;
 use agent::link::{EventKind, RobotLink};
 use agent::net_config::NetConfig;
-use agent::node::{Node, NodeConfig};
+use agent::node::Node;
 use agent::policy::signature::signature_path;
-use agent::policy::synth::random_mlp;
-use agent::policy::{
-    Controller, PolicyFile, RobotSpec, SecretKey, SignatureError, TrainingMeta, TrustedKeys,
-};
+use agent::policy::{SecretKey, SignatureError, TrustedKeys};
 use agent::protocol::{RefusalCode, RobotId};
 
-fn spec() -> RobotSpec {
-    RobotSpec {
-        name: "aidin8".into(),
-        obs_dim: 45,
-        act_dim: 12,
-    }
-}
+mod common;
+use common::net::{self, rid, start_node};
 
-fn policy_bytes(seed: u64) -> Vec<u8> {
-    let joints = (0..12).map(|i| format!("j{i}")).collect();
-    let actor = random_mlp("actor", &[45, 32, 12], true, seed).expect("valid network");
-    PolicyFile::new(
-        "aidin8",
-        joints,
-        0.1,
-        Controller::single(actor),
-        TrainingMeta::default(),
-    )
-    .and_then(|p| p.to_bytes())
-    .expect("valid policy")
+fn r1() -> RobotId {
+    rid("r1")
 }
 
 fn endpoint() -> String {
-    let port = TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port");
-    format!("tcp/127.0.0.1:{port}")
+    net::endpoint("tcp")
 }
 
-fn r1() -> RobotId {
-    RobotId::new("r1").expect("valid id")
+fn policy_bytes(seed: u64) -> Vec<u8> {
+    net::policy_bytes(&[45, 32, 12], seed)
 }
 
 async fn node(ep: &str, link: Arc<FakeLink>, trusted: Option<TrustedKeys>) -> Node {
-    let mut cfg = NodeConfig::new(r1(), spec(), NetConfig::loopback(&[ep], &[]));
-    cfg.trusted_keys = trusted.map(Arc::new);
-    Node::start(cfg, link).await.expect("node starts")
+    let net = NetConfig::loopback(&[ep], &[]);
+    start_node("r1", net, link, |c| c.trusted_keys = trusted.map(Arc::new)).await
 }
 
 async fn operator(ep: &str) -> Client {

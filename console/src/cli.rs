@@ -5,7 +5,13 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
+use agent::net_config::NetConfig;
+
 use crate::exit_code::Exit;
+
+/// Where the console connects when neither `--connect` nor `--zenoh-config` says: the agent binary's default
+/// listen endpoint.
+pub const DEFAULT_CONNECT: &str = "tcp/127.0.0.1:7447";
 
 #[derive(Debug, Parser)]
 #[command(
@@ -20,16 +26,11 @@ pub struct Cli {
     /// Seconds to wait for a robot's answer.
     #[arg(long, global = true, default_value_t = 3.0, value_parser = positive_secs)]
     pub timeout: f64,
-    /// Zenoh endpoint of an agent or router to connect to (repeatable); the default is the agent binary's
-    /// default listen endpoint.
-    #[arg(
-        long,
-        global = true,
-        value_name = "ENDPOINT",
-        default_value = "tcp/127.0.0.1:7447"
-    )]
+    /// Zenoh endpoint of an agent or router to connect to (repeatable). Without it and without --zenoh-config:
+    /// the agent binary's default listen endpoint, tcp/127.0.0.1:7447; with a config file, its own endpoints.
+    #[arg(long, global = true, value_name = "ENDPOINT")]
     pub connect: Vec<String>,
-    /// Zenoh json5 config (mode, endpoints, TLS); --connect overrides its connect endpoints.
+    /// Zenoh json5 config (mode, endpoints, TLS); --connect, when given, overrides its connect endpoints.
     #[arg(long, global = true, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
     /// Operator name the robots see as the lease holder.
@@ -37,6 +38,24 @@ pub struct Cli {
     pub operator: String,
     #[command(subcommand)]
     pub command: Command,
+}
+
+impl Cli {
+    /// The network settings: a config file's own connect endpoints stand unless `--connect` is given; the default
+    /// endpoint applies only when there is no config file (as the agent's `--listen`).
+    pub fn net_config(&self) -> NetConfig {
+        let connect = if self.connect.is_empty() && self.zenoh_config.is_none() {
+            vec![DEFAULT_CONNECT.to_string()]
+        } else {
+            self.connect.clone()
+        };
+        NetConfig {
+            file: self.zenoh_config.clone(),
+            mode: None,
+            listen: Vec::new(),
+            connect,
+        }
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -285,5 +304,43 @@ mod tests {
         assert_eq!(code(&["logs", "pull", "r01"]), Exit::Usage);
         assert_eq!(code(&["demo", "--robots", "0"]), Exit::Usage);
         assert_eq!(code(&["--operator", "", "fleet"]), Exit::Usage);
+    }
+
+    fn net(args: &[&str]) -> NetConfig {
+        match parse(std::iter::once("console").chain(args.iter().copied())) {
+            Ok(cli) => cli.net_config(),
+            Err((_, msg)) => panic!("{args:?} should parse: {msg}"),
+        }
+    }
+
+    #[test]
+    fn the_default_endpoint_applies_only_without_a_config_file() {
+        let plain = net(&["fleet"]);
+        assert_eq!(
+            (plain.file, plain.connect),
+            (None, vec![DEFAULT_CONNECT.to_string()])
+        );
+
+        // A config file's own endpoints stand: nothing is put over them.
+        let file = net(&["--zenoh-config", "zenoh/operator.json5", "fleet"]);
+        assert_eq!(file.file, Some(PathBuf::from("zenoh/operator.json5")));
+        assert!(file.connect.is_empty(), "{:?}", file.connect);
+
+        // --connect, given, overrides the file's endpoints (and is the only endpoint without a file), in order.
+        let both = net(&[
+            "--zenoh-config",
+            "c.json5",
+            "--connect",
+            "tls/10.0.0.1:7447",
+            "--connect",
+            "tls/10.0.0.2:7447",
+            "fleet",
+        ]);
+        assert_eq!(both.connect, ["tls/10.0.0.1:7447", "tls/10.0.0.2:7447"]);
+        let only = net(&["--connect", "tcp/10.0.0.3:7447", "cmd", "r1", "stand"]);
+        assert_eq!(
+            (only.file, only.connect),
+            (None, vec!["tcp/10.0.0.3:7447".to_string()])
+        );
     }
 }

@@ -98,8 +98,12 @@ pub async fn run<L: FleetLink>(
             Ok(s) => {
                 let _ = writeln!(
                     err,
-                    "deploying {} ({}, obs {} → act {})",
-                    s.policy_id, s.kind, s.obs_dim, s.act_dim
+                    "deploying {} ({}, obs {} → act {}, {})",
+                    s.policy_id,
+                    s.kind,
+                    s.obs_dim,
+                    s.act_dim,
+                    s.signing()
                 );
                 let r = link
                     .deploy(parse_targets(target), policy, canary.as_deref())

@@ -1,6 +1,6 @@
 //! `console`: the operators' terminal (`console ui`), the scriptable subcommands and `console demo`. Without
-//! `--fixture` every command talks to the robots through `ZenohLink` (`--connect`, default the agent binary's
-//! `tcp/127.0.0.1:7447`). Exit codes: see `console::exit_code` (0 ok, 2 usage, 3 refused, 4 unreachable,
+//! `--fixture` every command talks to the robots through `ZenohLink` (`--connect`; without it, a `--zenoh-config`
+//! file's own endpoints, else the agent binary's `tcp/127.0.0.1:7447`). Exit codes: see `console::exit_code` (0 ok, 2 usage, 3 refused, 4 unreachable,
 //! 5 bad data, 1 internal).
 
 use std::io::Write;
@@ -10,7 +10,6 @@ use std::time::Duration;
 
 use anyhow::Context;
 
-use agent::net_config::NetConfig;
 use agent::policy::RobotSpec;
 
 use console::app::{App, Tone};
@@ -68,13 +67,7 @@ async fn dispatch(cli: Cli) -> Exit {
         let link = FixtureLink::new(usize::from(n), FIXTURE_RATE_HZ);
         return with_link(&cli, Arc::new(link), default_spec()).await;
     }
-    let net = NetConfig {
-        file: cli.zenoh_config.clone(),
-        mode: None,
-        listen: Vec::new(),
-        connect: cli.connect.clone(),
-    };
-    let mut opts = LinkOptions::new(net, &cli.operator);
+    let mut opts = LinkOptions::new(cli.net_config(), &cli.operator);
     opts.timeout = Duration::from_secs_f64(cli.timeout);
     let link = match ZenohLink::connect(opts).await {
         Ok(l) => Arc::new(l),

@@ -1,9 +1,24 @@
 //! What the deploy view shows about a policy file before it is pushed: loaded and validated with the agent's own
-//! loader, so a file the robot would reject is rejected here first.
+//! loader, so a file the robot would reject is rejected here first; and its detached signature (`<policy>.sig`,
+//! `trainer sign`), which a deploy sends along. A `.sig` that is there but unreadable or malformed rejects the file:
+//! sending the policy unsigned instead would only be refused by robots with trusted keys, for a less clear reason.
 
 use std::path::{Path, PathBuf};
 
-use agent::policy::{Kind, PolicyError, PolicyFile, RobotSpec};
+use agent::policy::signature::signature_path;
+use agent::policy::{Kind, PolicyError, PolicyFile, PolicySignature, RobotSpec, SignatureError};
+
+/// Why a policy file cannot be deployed from here.
+#[derive(Debug, thiserror::Error)]
+pub enum SummaryError {
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
+    #[error("signature {path}: {source}")]
+    Signature {
+        path: PathBuf,
+        source: SignatureError,
+    },
+}
 
 /// The robot the console deploys to by default: the shipped `sim/robots/aidin8.toml` (12 joints, 45
 /// observations), the robot the agent binary and `console demo` run.
@@ -31,11 +46,16 @@ pub struct PolicySummary {
     pub task: Option<String>,
     pub eval_success: Option<f64>,
     pub created_at: Option<String>,
+    /// The detached signature beside the file, if there is one (not verified here: the robot holds the keys).
+    /// Boxed: it is most of a summary's size, and summaries sit in the UI's panel enum.
+    pub signature: Option<Box<PolicySignature>>,
 }
 
 impl PolicySummary {
-    pub fn load(path: &Path, spec: &RobotSpec) -> Result<PolicySummary, PolicyError> {
+    /// Loads and validates the policy at `path` and reads `<path>.sig` when it exists.
+    pub fn load(path: &Path, spec: &RobotSpec) -> Result<PolicySummary, SummaryError> {
         let file = PolicyFile::load(path, spec)?;
+        let signature = load_signature(path)?;
         let c = file.controller();
         let t = file.training();
         let stem = path
@@ -62,8 +82,29 @@ impl PolicySummary {
             task: t.task.clone(),
             eval_success: t.eval_success,
             created_at: t.created_at.clone(),
+            signature,
         })
     }
+
+    /// `signed (key <id>)` or `unsigned`, as the deploy view and `console deploy` show it.
+    pub fn signing(&self) -> String {
+        match &self.signature {
+            Some(s) => format!("signed (key {})", s.key_id),
+            None => "unsigned".into(),
+        }
+    }
+}
+
+/// The signature file beside `policy`: `None` when there is none, an error when it is there but cannot be used.
+fn load_signature(policy: &Path) -> Result<Option<Box<PolicySignature>>, SummaryError> {
+    let path = signature_path(policy);
+    // `symlink_metadata` so that a dangling link is reported as unreadable, not taken for "unsigned".
+    if std::fs::symlink_metadata(&path).is_err() {
+        return Ok(None);
+    }
+    PolicySignature::load(&path)
+        .map(|s| Some(Box::new(s)))
+        .map_err(|source| SummaryError::Signature { path, source })
 }
 
 /// Writes a small valid policy for `spec` to `path` (tests and the fixture preview use it).
@@ -105,6 +146,38 @@ mod tests {
             PolicySummary::load(&path, &other).is_err(),
             "wrong robot is refused"
         );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_signature_beside_the_file_is_read_and_a_malformed_one_rejects_it() {
+        let dir = std::env::temp_dir().join(format!("console-policy-sig-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&dir);
+        let path = dir.join("p.arsp");
+        let spec = default_spec();
+        assert!(write_test_policy(&path, &spec, "run-7").is_ok());
+        let unsigned = PolicySummary::load(&path, &spec).map_err(|e| e.to_string());
+        assert_eq!(unsigned.map(|s| s.signing()), Ok("unsigned".to_string()));
+
+        let key = agent::policy::SecretKey::from_seed([3; 32]);
+        let bytes = std::fs::read(&path).unwrap_or_default();
+        let sig = key.sign(&bytes);
+        assert!(sig.save(&signature_path(&path)).is_ok());
+        let signed = PolicySummary::load(&path, &spec).map_err(|e| e.to_string());
+        assert_eq!(
+            signed.map(|s| s.signing()),
+            Ok(format!("signed (key {})", key.public().key_id()))
+        );
+
+        assert!(std::fs::write(
+            signature_path(&path),
+            "ars-ed25519-signature v1\nkey zz\n00\n"
+        )
+        .is_ok());
+        match PolicySummary::load(&path, &spec) {
+            Err(SummaryError::Signature { path: p, .. }) => assert_eq!(p, signature_path(&path)),
+            other => panic!("a malformed .sig must reject the file, got {other:?}"),
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -37,7 +37,7 @@ pub struct RunStats {
     pub updates: u64,
 }
 
-/// Runs the console until quit (or `stop_after`).
+/// Runs the console until quit (or `stop_after`), reading keys from the terminal when `opts.keys`.
 pub async fn run<B: Backend, L: FleetLink>(
     terminal: &mut Terminal<B>,
     link: Arc<L>,
@@ -47,20 +47,41 @@ pub async fn run<B: Backend, L: FleetLink>(
 where
     B::Error: Send + Sync + 'static,
 {
+    let (key_tx, key_rx) = mpsc::channel(64);
+    let stop_keys = Arc::new(AtomicBool::new(false));
+    // Without a reader the sender stays here, so the loop's key branch simply never fires.
+    let _idle_keys = if opts.keys {
+        spawn_key_reader(key_tx, stop_keys.clone());
+        None
+    } else {
+        Some(key_tx)
+    };
+    let result = run_with_keys(terminal, link, app, opts, key_rx).await;
+    stop_keys.store(true, Ordering::Relaxed);
+    result
+}
+
+/// The loop of [`run`] with key presses from `key_rx` (the terminal's reader there; a test's channel on a
+/// `TestBackend`), mapped and handled exactly as typed ones. `opts.keys` is not looked at.
+pub async fn run_with_keys<B: Backend, L: FleetLink>(
+    terminal: &mut Terminal<B>,
+    link: Arc<L>,
+    app: &mut App,
+    opts: RunOptions,
+    mut key_rx: mpsc::Receiver<event::KeyEvent>,
+) -> anyhow::Result<RunStats>
+where
+    B::Error: Send + Sync + 'static,
+{
     let start = Instant::now();
     let mut updates = link.updates();
     let mut updates_open = true;
     let (out_tx, mut outcomes) = mpsc::channel::<Outcome>(256);
-    let (key_tx, mut key_rx) = mpsc::channel(64);
-    let stop_keys = Arc::new(AtomicBool::new(false));
-    if opts.keys {
-        spawn_key_reader(key_tx, stop_keys.clone());
-    }
     let mut frame = tokio::time::interval(Duration::from_secs_f64(1.0 / opts.fps.max(0.5)));
     frame.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut stats = RunStats::default();
     let deadline = opts.stop_after.map(|d| start + d);
-    let result = loop {
+    loop {
         if app.quit || deadline.is_some_and(|d| Instant::now() >= d) {
             break Ok(stats);
         }
@@ -95,9 +116,7 @@ where
                 stats.frames += 1;
             }
         }
-    };
-    stop_keys.store(true, Ordering::Relaxed);
-    result
+    }
 }
 
 fn apply(app: &mut App, u: &Update, start: Instant, stats: &mut RunStats) {

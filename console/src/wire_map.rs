@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use agent::client::ClientError;
 use agent::link::{EventKind, Mode as WireMode};
-use agent::protocol::{EventMsg, StateMsg, WireCommand};
+use agent::protocol::{EventMsg, RefusalCode, StateMsg, WireCommand};
 
 use crate::messages::{
     Disturbance, LoopStats, Mode, OperatorCommand, RobotEvent, StateSample, NUM_JOINTS,
@@ -123,6 +123,16 @@ pub fn command(c: &OperatorCommand) -> WireCommand {
 }
 
 /// A client error that is not a refusal, as the seam's error.
+/// A deploy's refusal as the operator reads it: the wire code first (`signature_required: this robot only runs …`),
+/// so scripts and people can tell a missing signature from a bad one or from a held lease.
+pub fn refusal(code: RefusalCode, reason: &str) -> String {
+    let name = serde_json::to_value(code)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_else(|| format!("{code:?}"));
+    format!("{name}: {reason}")
+}
+
 pub fn link_error(robot: &str, e: ClientError) -> LinkError {
     match e {
         ClientError::NoReply { timeout, .. } => LinkError::Timeout {
@@ -147,6 +157,14 @@ mod tests {
     use super::*;
     use agent::link::Snapshot;
     use agent::protocol::{NetCounters, RefusalCode, VERSION};
+
+    #[test]
+    fn a_refusal_leads_with_its_wire_code() {
+        assert_eq!(
+            refusal(RefusalCode::SignatureRequired, "sign it"),
+            "signature_required: sign it"
+        );
+    }
 
     #[test]
     fn quaternion_gives_roll_and_pitch() {

@@ -8,6 +8,8 @@
 //!   re-taken once when the robot says ours is gone (it restarted, or the lease ran out), released on `close`.
 //! - Latency: the robot's state messages carry no wall-clock stamp, so the link reports the round-trip of the
 //!   latest request to that robot, with a cheap read-only probe (a log list) every few seconds.
+//! - Deploys send the policy's `<policy>.sig` when there is one (robots with trusted keys refuse unsigned
+//!   policies); a deploy or rollback refusal leads with its wire code (`signature_required: …`).
 
 use std::collections::{BTreeSet, HashMap};
 use std::path::Path;
@@ -22,7 +24,7 @@ use agent::client::{Client, ClientError, Presence};
 use agent::link::EventKind;
 use agent::net_config::NetConfig;
 use agent::node::unix_ms;
-use agent::policy::RobotSpec;
+use agent::policy::{PolicySignature, RobotSpec};
 use agent::protocol::{
     CommandResult, LogOp, LogReply, LogRequest, LogResult, RefusalCode, RobotId, WireCommand,
     VERSION,
@@ -443,11 +445,14 @@ impl Inner {
         order
     }
 
+    /// Uploads one policy to one robot, with its detached signature when it has one (robots with trusted keys
+    /// refuse a policy without).
     async fn deploy_one(
         &self,
         robot: &str,
         policy_id: &str,
         bytes: &[u8],
+        signature: Option<&PolicySignature>,
     ) -> Result<Reply, LinkError> {
         let id = self.alive_id(robot).await?;
         if let Some(why) = self.ensure_lease(&id).await? {
@@ -455,11 +460,13 @@ impl Inner {
         }
         match self
             .client
-            .deploy_policy(&id, policy_id, bytes, |_, _| {})
+            .deploy_signed_policy(&id, policy_id, bytes, signature, |_, _| {})
             .await
         {
             Ok(_) => Ok(Reply::Ack),
-            Err(ClientError::Refused { reason, .. }) => Ok(Reply::Refused(reason)),
+            Err(ClientError::Refused { code, reason }) => {
+                Ok(Reply::Refused(wire_map::refusal(code, &reason)))
+            }
             Err(e) => Err(wire_map::link_error(robot, e)),
         }
     }
@@ -471,7 +478,9 @@ impl Inner {
         }
         match self.client.rollback_policy(&id).await {
             Ok(_) => Ok(Reply::Ack),
-            Err(ClientError::Refused { reason, .. }) => Ok(Reply::Refused(reason)),
+            Err(ClientError::Refused { code, reason }) => {
+                Ok(Reply::Refused(wire_map::refusal(code, &reason)))
+            }
             Err(e) => Err(wire_map::link_error(robot, e)),
         }
     }
@@ -632,7 +641,8 @@ impl FleetLink for ZenohLink {
             path: policy.to_path_buf(),
             reason,
         };
-        // Validated here first, so a file every robot would reject is never sent.
+        // Validated here first, so a file every robot would reject is never sent; a `.sig` beside it that cannot be
+        // read is an error too (never silently dropped: see `policy_info`).
         let summary =
             PolicySummary::load(policy, &inner.opts.spec).map_err(|e| bad(e.to_string()))?;
         let bytes = std::fs::read(policy).map_err(|e| bad(e.to_string()))?;
@@ -640,7 +650,15 @@ impl FleetLink for ZenohLink {
         let order = inner.targets(&targets, canary).await;
         let mut out = Vec::with_capacity(order.len());
         for (i, robot) in order.iter().enumerate() {
-            let reply = match inner.deploy_one(robot, &summary.policy_id, &bytes).await {
+            let reply = match inner
+                .deploy_one(
+                    robot,
+                    &summary.policy_id,
+                    &bytes,
+                    summary.signature.as_deref(),
+                )
+                .await
+            {
                 Ok(r) => r,
                 Err(e) if single => return Err(e),
                 // In a rollout one unreachable robot is that robot's outcome, not the rollout's.

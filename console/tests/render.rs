@@ -308,6 +308,7 @@ fn deploy_panel_shows_policy_metadata_and_choices() {
         "obs 45 → act 12",
         "actor: 45-16-12",
         "success 93.0 %",
+        "signature unsigned",
         "c → canary r01",
     ] {
         assert!(text.contains(needle), "missing {needle:?} in\n{text}");

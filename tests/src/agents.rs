@@ -8,11 +8,12 @@ use std::time::Duration;
 
 use agent::net_config::NetConfig;
 
-use crate::bins::binaries;
+use crate::bins::{binaries, trainer_binary};
 use crate::console_cli::Console;
 use crate::ports::free_endpoint;
 use crate::process::Proc;
 use crate::topology::Topology;
+use crate::trainer_cli::Trainer;
 use crate::HarnessError;
 
 /// How long an agent may take to print `up` (robot load, control thread, Zenoh session, liveliness token).
@@ -37,6 +38,8 @@ pub struct AgentSpec {
     pub state_hz: Option<f64>,
     /// A command prefix the agent runs under (e.g. `ip netns exec <ns>`).
     pub prefix: Vec<String>,
+    /// `--trusted-keys`: run only policies signed by these keys (a `.pub` file or a folder of them).
+    pub trusted_keys: Option<PathBuf>,
 }
 
 impl AgentSpec {
@@ -49,6 +52,7 @@ impl AgentSpec {
             auto_recover: false,
             state_hz: None,
             prefix: Vec::new(),
+            trusted_keys: None,
         }
     }
 
@@ -62,6 +66,11 @@ impl AgentSpec {
 
     pub fn with_policy(mut self, policy: &Path) -> AgentSpec {
         self.policy = Some(policy.to_path_buf());
+        self
+    }
+
+    pub fn with_trusted_keys(mut self, keys: &Path) -> AgentSpec {
+        self.trusted_keys = Some(keys.to_path_buf());
         self
     }
 }
@@ -112,6 +121,9 @@ impl Agent {
         }
         if let Some(hz) = spec.state_hz {
             cmd.args(["--state-hz", &hz.to_string()]);
+        }
+        if let Some(keys) = &spec.trusted_keys {
+            cmd.arg("--trusted-keys").arg(keys);
         }
         let proc = Proc::spawn(&format!("agent {}", spec.id), cmd)?;
         Ok(Agent {
@@ -172,6 +184,14 @@ impl Fleet {
     pub fn console(&self) -> Result<Console, HarnessError> {
         Ok(Console::new(
             &binaries()?.console,
+            self.topology.console_args(&self.endpoints()),
+        ))
+    }
+
+    /// `trainer push` on this fleet's network (the trainer takes the console's network arguments).
+    pub fn trainer(&self) -> Result<Trainer, HarnessError> {
+        Ok(Trainer::new(
+            &trainer_binary()?,
             self.topology.console_args(&self.endpoints()),
         ))
     }

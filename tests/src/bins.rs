@@ -1,4 +1,4 @@
-//! Where the agent, console and router binaries are.
+//! Where the agent, console, router and trainer binaries are.
 //!
 //! They are this package's own binaries (`ars-agent` and `ars-console` are `agent/src/bin/agent.rs` and
 //! `console/src/main.rs` compiled here; see `tests/Cargo.toml`), so `cargo test -p tests` builds them, with the same
@@ -20,8 +20,18 @@ pub struct Binaries {
 
 /// The binaries (they must exist: `cargo test -p tests` builds them; for the benchmark, `cargo build -p tests --bins`).
 pub fn binaries() -> Result<Binaries, HarnessError> {
+    in_dir(&bin_dir()?)
+}
+
+/// The trainer binary, `ars-trainer` (built with this package's default feature `net`; apart from [`Binaries`] so that
+/// a `--no-default-features` build, which has none, still finds the others).
+pub fn trainer_binary() -> Result<PathBuf, HarnessError> {
+    find(&bin_dir()?, "ars-trainer")
+}
+
+fn bin_dir() -> Result<PathBuf, HarnessError> {
     if let Some(dir) = std::env::var_os("ARS_BIN_DIR") {
-        return in_dir(Path::new(&dir));
+        return Ok(PathBuf::from(dir));
     }
     let exe = std::env::current_exe()?;
     let mut dir = exe
@@ -32,21 +42,22 @@ pub fn binaries() -> Result<Binaries, HarnessError> {
             .parent()
             .ok_or_else(|| HarnessError::Build("deps has no parent".into()))?;
     }
-    in_dir(dir)
+    Ok(dir.to_path_buf())
+}
+
+fn find(dir: &Path, name: &str) -> Result<PathBuf, HarnessError> {
+    let p = dir.join(name);
+    if p.is_file() {
+        Ok(p)
+    } else {
+        Err(HarnessError::MissingBinary(p))
+    }
 }
 
 fn in_dir(dir: &Path) -> Result<Binaries, HarnessError> {
-    let find = |name: &str| {
-        let p = dir.join(name);
-        if p.is_file() {
-            Ok(p)
-        } else {
-            Err(HarnessError::MissingBinary(p))
-        }
-    };
     Ok(Binaries {
-        agent: find("ars-agent")?,
-        console: find("ars-console")?,
-        router: find("ars-router")?,
+        agent: find(dir, "ars-agent")?,
+        console: find(dir, "ars-console")?,
+        router: find(dir, "ars-router")?,
     })
 }

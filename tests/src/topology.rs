@@ -25,25 +25,18 @@ impl Topology {
     /// The agent binary's network arguments: it listens on `listen`, and (peers) connects to `earlier` agents.
     pub fn agent_args(&self, listen: &str, earlier: &[String]) -> Vec<String> {
         let mut args = vec!["--listen".to_string(), listen.to_string()];
-        match self {
-            Topology::ViaRouter { router } => {
-                args.push("--zenoh-config".into());
-                args.push(client_config().display().to_string());
-                args.push("--connect".into());
-                args.push(router.clone());
-            }
-            Topology::Peers => {
-                for ep in earlier {
-                    args.push("--connect".into());
-                    args.push(ep.clone());
-                }
-            }
-        }
+        args.extend(self.join_args(earlier));
         args
     }
 
     /// The console binary's network arguments, given the agents' listen endpoints.
     pub fn console_args(&self, agents: &[String]) -> Vec<String> {
+        self.join_args(agents)
+    }
+
+    /// How a process reaches the others: through the router (the client config and the router's endpoint), or
+    /// (peers) by connecting to each of `peers`.
+    fn join_args(&self, peers: &[String]) -> Vec<String> {
         let mut args = Vec::new();
         match self {
             Topology::ViaRouter { router } => {
@@ -53,7 +46,7 @@ impl Topology {
                 args.push(router.clone());
             }
             Topology::Peers => {
-                for ep in agents {
+                for ep in peers {
                     args.push("--connect".into());
                     args.push(ep.clone());
                 }

@@ -1,9 +1,9 @@
 //! End to end: three simulated agents (`agent --backend sim`, real control threads) and the `console` binary's
-//! scriptable subcommands against them — through a router, and as peers. Every step asserts the exit code (0 ok,
-//! 2 usage, 3 refused, 4 unreachable, 5 bad data) and the JSON or text the console prints.
+//! scriptable subcommands and `trainer push` against them — through a router, and as peers. Every step asserts the
+//! exit code (console: 0 ok, 2 usage, 3 refused, 4 unreachable, 5 bad data; trainer: 0 when every robot runs the
+//! policy, else 1) and the JSON or lines the binary prints.
 //!
-//! The policy rollout goes through [`deploy_step`]: `console deploy` today; `trainer push` is the other arm to add
-//! when it lands on main.
+//! The policy rollouts go through [`deploy_step`], by `console deploy` and by `trainer push`.
 
 use std::path::Path;
 use std::time::Duration;
@@ -17,27 +17,27 @@ use tests::observer::{connect, rid, wait_robots};
 use tests::policies::{tame_policy_bytes, truncated, write_policy};
 use tests::router::Router;
 use tests::topology::Topology;
+use tests::trainer_cli::{write_eval_report, Canary, Trainer};
 
 const IDS: [&str; 3] = ["r1", "r2", "r3"];
 const WITHIN: Duration = Duration::from_secs(60);
+/// The trainer's canary: one simulated fall (a drop onto the back), 3 s to get up.
+const CANARY_FALLS: u32 = 1;
+const RECOVER_TIMEOUT_S: f64 = 3.0;
 
 /// How a policy reaches the robots in this test.
 #[derive(Clone, Copy, Debug)]
-enum DeployVia {
+enum DeployVia<'a> {
     /// `console deploy <target> <file> [--canary <id>]`.
-    Console,
+    Console(&'a Console),
+    /// `trainer push <file> --to <target> [--canary <id> --falls K]`.
+    Trainer(&'a Trainer),
 }
 
 /// Deploys `policy` to `target` (`r1` or `all`), canary first if given; returns (exit code, stdout).
-fn deploy_step(
-    via: DeployVia,
-    console: &Console,
-    target: &str,
-    policy: &Path,
-    canary: Option<&str>,
-) -> (i32, String) {
+fn deploy_step(via: DeployVia, target: &str, policy: &Path, canary: Option<&str>) -> (i32, String) {
     match via {
-        DeployVia::Console => {
+        DeployVia::Console(console) => {
             let file = policy.display().to_string();
             let mut args = vec!["deploy", target, file.as_str()];
             if let Some(c) = canary {
@@ -46,7 +46,27 @@ fn deploy_step(
             let run = console.run(&args).expect("console runs");
             (run.code, run.stdout)
         }
+        DeployVia::Trainer(trainer) => {
+            let canary = canary.map(|robot| Canary {
+                robot,
+                falls: CANARY_FALLS,
+            });
+            let run = trainer.push(policy, target, canary).expect("trainer runs");
+            (run.code, run.stdout)
+        }
     }
+}
+
+/// The policy each robot runs, once `console fleet` shows every robot online with `want` (robot, policy id).
+fn policies_are(console: &Console, want: &[(&str, &str)]) {
+    console
+        .fleet_until(&format!("policies {want:?}"), WITHIN, |rows| {
+            online_ids(rows) == ids()
+                && want
+                    .iter()
+                    .all(|(id, p)| row(rows, id).is_some_and(|r| r["policy_id"] == *p))
+        })
+        .expect("fleet converges");
 }
 
 fn ids() -> Vec<String> {
@@ -146,11 +166,13 @@ fn drive_three_agents(topology: Topology) {
         .expect("runs")
         .expect_code(0);
 
-    // Policies: one robot, then all with a canary; a truncated file is rejected before anything is sent (exit 5).
-    let (code, out) = deploy_step(DeployVia::Console, &console, "r1", &p1, None);
+    // Policies by the console: one robot, then all with a canary (the console's canary is the first to ack); a
+    // truncated file is rejected before anything is sent (exit 5).
+    let by_console = DeployVia::Console(&console);
+    let (code, out) = deploy_step(by_console, "r1", &p1, None);
     assert_eq!(code, 0, "{out}");
     assert!(out.contains("r1\tack"), "{out}");
-    let (code, out) = deploy_step(DeployVia::Console, &console, "all", &p1, Some("r2"));
+    let (code, out) = deploy_step(by_console, "all", &p1, Some("r2"));
     assert_eq!(code, 0, "{out}");
     let acked: Vec<&str> = out.lines().filter(|l| l.ends_with("\tack")).collect();
     assert_eq!(acked.len(), 3, "{out}");
@@ -158,9 +180,44 @@ fn drive_three_agents(topology: Topology) {
     policies_on(&console, "p1");
     let half = scratch.path().join("half.arspol");
     std::fs::write(&half, truncated(&tame_policy_bytes(3, 64).expect("bytes"))).expect("write");
-    let (code, out) = deploy_step(DeployVia::Console, &console, "r1", &half, None);
+    let (code, out) = deploy_step(by_console, "r1", &half, None);
     assert_eq!(code, 5, "{out}");
     policies_on(&console, "p1");
+
+    // Policies by `trainer push`, behind its eval gate (an eval.json beside the policy, written after it).
+    let pushed = scratch.path().join("push");
+    std::fs::create_dir_all(&pushed).expect("mkdir");
+    let p2 = write_policy(&pushed, "p2", 4, 64).expect("policy");
+    write_eval_report(&p2, 0.9, 50).expect("eval report");
+    let mut trainer = fleet.trainer().expect("trainer binary");
+    trainer.recover_timeout_s = RECOVER_TIMEOUT_S;
+    let by_trainer = DeployVia::Trainer(&trainer);
+    let (code, out) = deploy_step(by_trainer, "r1", &p2, None);
+    assert_eq!((code, out.trim()), (0, "r1: deployed (was p1)"), "{out}");
+    policies_are(&console, &[("r1", "p2"), ("r2", "p1"), ("r3", "p1")]);
+    // To all behind canary r2, which must get up after a drop onto its back. The tame test policy cannot (its
+    // actions are near zero: the robot lies where it lands), so this is the failure path: the canary is rolled back
+    // to what it ran, nobody else gets the policy, and the push fails (exit 1).
+    let (code, out) = deploy_step(by_trainer, "all", &p2, Some("r2"));
+    assert_eq!(code, 1, "{out}");
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 3, "one line per robot: {out}");
+    assert!(
+        lines[0].starts_with("r2: rolled back to p1: canary failed: ")
+            && lines[0].contains("simulated fall 1 of 1: no recovery within 3s"),
+        "the canary goes first and is rolled back: {out}"
+    );
+    let mut rest = lines[1..].to_vec();
+    rest.sort_unstable();
+    assert_eq!(
+        rest,
+        [
+            "r1: not sent: canary r2 did not pass",
+            "r3: not sent: canary r2 did not pass"
+        ],
+        "{out}"
+    );
+    policies_are(&console, &[("r1", "p2"), ("r2", "p1"), ("r3", "p1")]);
 
     // Logs: list, pull (verified), and the pulled file is an MCAP of this robot's states.
     let list = console

@@ -142,46 +142,44 @@ impl Client {
         if let Err(e) = self.acquire_lease(robot, r.lease_ttl).await {
             return outcome_of(e);
         }
-        let outcome = self.deploy_locked(robot, r, plan).await;
+        let outcome = self
+            .deploy_locked(robot, r, plan)
+            .await
+            .unwrap_or_else(outcome_of);
         // Best effort: an expired or taken lease needs no release.
         let _ = self.release_lease(robot).await;
         outcome
     }
 
+    /// The upload and (for the canary) the trial, with the lease held; a request that fails before the policy is
+    /// staged is the error, which [`outcome_of`] maps.
     async fn deploy_locked(
         &self,
         robot: &RobotId,
         r: &Rollout<'_>,
         plan: Option<&CanaryPlan>,
-    ) -> Outcome {
+    ) -> Result<Outcome, ClientError> {
         // Subscribed before the deploy so that no recovery event of the trial is missed.
         let mut events = match plan {
-            Some(_) => match self.subscribe_events(robot).await {
-                Ok(s) => Some(s),
-                Err(e) => return outcome_of(e),
-            },
+            Some(_) => Some(self.subscribe_events(robot).await?),
             None => None,
         };
-        let staged = match self
+        let staged = self
             .deploy_signed_policy(robot, r.policy_id, r.bytes, r.signature, |_, _| {})
-            .await
-        {
-            Ok(s) => s,
-            Err(e) => return outcome_of(e),
+            .await?;
+        let canary = match (plan, events.as_mut()) {
+            (Some(plan), Some(events)) => {
+                match self.canary_trial(robot, events, plan, r.lease_ttl).await {
+                    Ok(report) => Some(report),
+                    Err(e) => return Ok(self.roll_back(robot, e).await),
+                }
+            }
+            _ => None,
         };
-        let (Some(plan), Some(events)) = (plan, events.as_mut()) else {
-            return Outcome::Deployed {
-                previous: staged.previous,
-                canary: None,
-            };
-        };
-        match self.canary_trial(robot, events, plan, r.lease_ttl).await {
-            Ok(report) => Outcome::Deployed {
-                previous: staged.previous,
-                canary: Some(report),
-            },
-            Err(e) => self.roll_back(robot, e).await,
-        }
+        Ok(Outcome::Deployed {
+            previous: staged.previous,
+            canary,
+        })
     }
 
     async fn roll_back(&self, robot: &RobotId, failure: CanaryError) -> Outcome {

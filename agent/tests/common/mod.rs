@@ -1,6 +1,9 @@
 //! Shared test fixtures: the shipped robot on a simulated clock, small policies for it, a fake hardware backend,
-//! and waiting helpers.
+//! and waiting helpers; `net` holds the network tests' node start-up and endpoints.
 #![allow(dead_code)]
+
+#[cfg(feature = "net")]
+pub mod net;
 
 use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};

@@ -1,5 +1,5 @@
-//! The deploy panel: the policy path, its metadata as the agent's loader reads it, the target choices and the
-//! per-robot outcome of the last deploy or rollback.
+//! The deploy panel: the policy path, its metadata as the agent's loader reads it (and whether a signature goes
+//! with it), the target choices and the per-robot outcome of the last deploy or rollback.
 
 use ratatui::layout::Rect;
 use ratatui::text::Line;
@@ -45,6 +45,7 @@ pub fn draw(frame: &mut Frame, area: Rect, p: &DeployPanel) {
                 .map_or("-".into(), |e| format!("{:.1} %", 100.0 * e));
             lines.push(Line::raw(format!("  eval      success {eval}")));
             lines.push(Line::raw(format!("  created   {}", opt(&s.created_at))));
+            lines.push(Line::raw(format!("  signature {}", s.signing())));
         }
     }
     lines.push(Line::raw(""));

@@ -1,0 +1,119 @@
+//! `console deploy` to an agent started with `--trusted-keys` (the built binaries, fake backend, loopback peers): the
+//! console sends `<policy>.sig` along, so a policy signed by the trusted key is acked and runs; the same bytes without
+//! their `.sig` are refused `signature_required`, and signed by another key `bad_signature` (exit 3, the robot keeps its
+//! policy); a `.sig` that does not parse is exit 5 before anything is sent. The deploy header says signed or unsigned.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use agent::policy::signature::signature_path;
+use agent::policy::SecretKey;
+
+use tests::agents::{AgentSpec, Fleet};
+use tests::console_cli::{row, Console};
+use tests::policies::write_policy;
+use tests::topology::Topology;
+
+const WITHIN: Duration = Duration::from_secs(60);
+
+fn runs(console: &Console, policy: &str) {
+    console
+        .fleet_until(&format!("r1 on {policy}"), WITHIN, |rows| {
+            row(rows, "r1").is_some_and(|r| r["online"] == true && r["policy_id"] == policy)
+        })
+        .expect("r1 reports the policy");
+}
+
+/// `dir/sub/<name of policy>` holding a copy of `policy`'s bytes (the same policy id), and nothing else.
+fn copy_into(dir: &Path, sub: &str, policy: &Path) -> PathBuf {
+    let to = dir.join(sub);
+    std::fs::create_dir_all(&to).expect("mkdir");
+    let name = policy.file_name().expect("a file name");
+    let copy = to.join(name);
+    std::fs::copy(policy, &copy).expect("copy");
+    copy
+}
+
+fn sign(key: &SecretKey, policy: &Path) {
+    let bytes = std::fs::read(policy).expect("policy bytes");
+    key.sign(&bytes)
+        .save(&signature_path(policy))
+        .expect("signature saved");
+}
+
+#[test]
+fn console_deploy_sends_the_signature_and_unsigned_policies_are_refused() {
+    let scratch = tempfile::tempdir().expect("tempdir");
+    let dir = scratch.path();
+    let ops = SecretKey::from_seed([41; 32]);
+    let keys = dir.join("ops.pub");
+    ops.public().save(&keys).expect("public key saved");
+    // The start-up policy must be signed too: the agent refuses to start otherwise.
+    let p0 = write_policy(dir, "p0", 1, 64).expect("policy");
+    sign(&ops, &p0);
+    let p1 = write_policy(dir, "p1", 2, 64).expect("policy");
+    sign(&ops, &p1);
+
+    let spec = AgentSpec::fake("r1")
+        .with_policy(&p0)
+        .with_trusted_keys(&keys);
+    let fleet = Fleet::start(Topology::Peers, &[spec]).expect("agent starts");
+    let console = fleet.console().expect("console binary");
+    runs(&console, "p0");
+
+    // The same bytes without a .sig: refused by the robot, which keeps p0.
+    let unsigned = copy_into(dir, "unsigned", &p1);
+    let run = console
+        .run(&["deploy", "r1", &unsigned.display().to_string()])
+        .expect("runs");
+    run.expect_code(3);
+    assert!(
+        run.stdout.starts_with("r1\trefused: signature_required: "),
+        "{}",
+        run.describe()
+    );
+    assert!(
+        run.stderr.contains("unsigned"),
+        "the header says so: {}",
+        run.describe()
+    );
+    runs(&console, "p0");
+
+    // Signed by a key the robot does not trust.
+    let stranger = copy_into(dir, "stranger", &p1);
+    sign(&SecretKey::from_seed([42; 32]), &stranger);
+    let run = console
+        .run(&["deploy", "r1", &stranger.display().to_string()])
+        .expect("runs");
+    run.expect_code(3);
+    assert!(
+        run.stdout.starts_with("r1\trefused: bad_signature: "),
+        "{}",
+        run.describe()
+    );
+
+    // A .sig that does not parse is bad data, never dropped for an unsigned upload: nothing is sent.
+    let garbled = copy_into(dir, "garbled", &p1);
+    std::fs::write(signature_path(&garbled), "not a signature\n").expect("write");
+    let run = console
+        .run(&["deploy", "r1", &garbled.display().to_string()])
+        .expect("runs");
+    run.expect_code(5);
+    assert!(
+        run.stdout.is_empty() && run.stderr.contains("p1.arspol.sig"),
+        "{}",
+        run.describe()
+    );
+    runs(&console, "p0");
+
+    // Signed by the trusted key: acked, and the robot runs it.
+    let run = console
+        .run(&["deploy", "r1", &p1.display().to_string()])
+        .expect("runs");
+    run.expect_code(0);
+    assert_eq!(run.stdout.trim(), "r1\tack", "{}", run.describe());
+    let header = format!("signed (key {})", ops.public().key_id());
+    assert!(run.stderr.contains(&header), "{}", run.describe());
+    runs(&console, "p1");
+    drop(fleet);
+}
