@@ -160,8 +160,8 @@ pub struct DemoArgs {
     /// Robots start recovering by themselves when they fall.
     #[arg(long)]
     pub auto_recover: bool,
-    /// `--policy` here is also the policy the agents run; default: policies/ars.arspol, else the newest
-    /// runs/*/policy.arspol, else none.
+    /// `--policy` here is also the policy the agents run; default: policies/ars.arspol, else
+    /// policies/standup.arspol, else the newest runs/*/policy.arspol, else none.
     #[command(flatten)]
     pub ui: UiArgs,
 }
