@@ -2,6 +2,7 @@
 //! console sends `<policy>.sig` along, so a policy signed by the trusted key is acked and runs; the same bytes without
 //! their `.sig` are refused `signature_required`, and signed by another key `bad_signature` (exit 3, the robot keeps its
 //! policy); a `.sig` that does not parse is exit 5 before anything is sent. The deploy header says signed or unsigned.
+//! An agent with trusted keys and no `--policy` skips the unsigned shipped default and starts without a policy.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -114,6 +115,34 @@ fn console_deploy_sends_the_signature_and_unsigned_policies_are_refused() {
     assert_eq!(run.stdout.trim(), "r1\tack", "{}", run.describe());
     let header = format!("signed (key {})", ops.public().key_id());
     assert!(run.stderr.contains(&header), "{}", run.describe());
+    runs(&console, "p1");
+    drop(fleet);
+}
+
+/// Without `--policy` an agent runs the shipped default (`policies/standup.arspol`, unsigned); with `--trusted-keys`
+/// it skips that default instead of refusing to start, runs no policy, and takes a signed deploy.
+#[test]
+fn with_trusted_keys_the_unsigned_shipped_default_is_skipped() {
+    let scratch = tempfile::tempdir().expect("tempdir");
+    let dir = scratch.path();
+    let ops = SecretKey::from_seed([43; 32]);
+    let keys = dir.join("ops.pub");
+    ops.public().save(&keys).expect("public key saved");
+    let p1 = write_policy(dir, "p1", 2, 64).expect("policy");
+    sign(&ops, &p1);
+
+    let open = Fleet::start(Topology::Peers, &[AgentSpec::fake("r1")]).expect("agent starts");
+    runs(&open.console().expect("console binary"), "standup");
+    drop(open);
+
+    let spec = AgentSpec::fake("r1").with_trusted_keys(&keys);
+    let fleet = Fleet::start(Topology::Peers, &[spec]).expect("agent starts without a policy");
+    let console = fleet.console().expect("console binary");
+    runs(&console, "none");
+    let run = console
+        .run(&["deploy", "r1", &p1.display().to_string()])
+        .expect("runs");
+    run.expect_code(0);
     runs(&console, "p1");
     drop(fleet);
 }

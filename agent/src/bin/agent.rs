@@ -5,8 +5,9 @@
 //! `--backend fake` is a `FakeLink` (mode logic and policy slots, no physics) for exercising the network side.
 //! Ctrl-C closes the node cleanly: the liveliness token goes and the MCAP file is finished.
 //!
-//! `--trusted-keys` (a `.pub` file or a directory of them) makes the agent run only signed policies: the start-up
-//! policy needs a valid `<policy>.sig` beside it and every upload must carry a signature by one of the keys. Without
+//! `--trusted-keys` (a `.pub` file or a directory of them) makes the agent run only signed policies: a `--policy`
+//! needs a valid `<policy>.sig` beside it (an unsigned shipped default is skipped) and every upload must carry a
+//! signature by one of the keys. Without
 //! it, unsigned policies are accepted as before.
 
 use std::path::PathBuf;
@@ -91,8 +92,24 @@ fn main() -> Result<()> {
         }
         None => None,
     };
-    let shipped = shipped_policy();
-    let policy = match args.policy.as_ref().or(shipped.as_ref()) {
+    // An explicit --policy must pass the trust check or the agent does not start; the shipped default is unsigned,
+    // so with trusted keys it is skipped (and said so) rather than blocking every signed-only start.
+    let startup = match (&args.policy, shipped_policy()) {
+        (Some(path), _) => Some(path.clone()),
+        (None, Some(path))
+            if trusted
+                .as_ref()
+                .is_some_and(|k| k.verify_file(&path).is_err()) =>
+        {
+            eprintln!(
+                "agent {robot}: the shipped policy {} is not signed by a trusted key: starting without a policy",
+                path.display()
+            );
+            None
+        }
+        (None, shipped) => shipped,
+    };
+    let policy = match startup.as_ref() {
         Some(path) => {
             let file = match &trusted {
                 // The very bytes that were verified are the ones parsed.
