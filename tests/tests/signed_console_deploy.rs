@@ -42,18 +42,29 @@ fn sign(key: &SecretKey, policy: &Path) {
         .expect("signature saved");
 }
 
+/// The operators' key from `seed`, its public half saved as `dir/ops.pub` (the agent's `--trusted-keys`).
+fn operator_key(dir: &Path, seed: u8) -> (SecretKey, PathBuf) {
+    let ops = SecretKey::from_seed([seed; 32]);
+    let keys = dir.join("ops.pub");
+    ops.public().save(&keys).expect("public key saved");
+    (ops, keys)
+}
+
+/// A test policy `dir/<name>.arspol` with its signature by `key` beside it.
+fn signed_policy(dir: &Path, key: &SecretKey, name: &str, seed: u64) -> PathBuf {
+    let p = write_policy(dir, name, seed, 64).expect("policy");
+    sign(key, &p);
+    p
+}
+
 #[test]
 fn console_deploy_sends_the_signature_and_unsigned_policies_are_refused() {
     let scratch = tempfile::tempdir().expect("tempdir");
     let dir = scratch.path();
-    let ops = SecretKey::from_seed([41; 32]);
-    let keys = dir.join("ops.pub");
-    ops.public().save(&keys).expect("public key saved");
-    // The start-up policy must be signed too: the agent refuses to start otherwise.
-    let p0 = write_policy(dir, "p0", 1, 64).expect("policy");
-    sign(&ops, &p0);
-    let p1 = write_policy(dir, "p1", 2, 64).expect("policy");
-    sign(&ops, &p1);
+    let (ops, keys) = operator_key(dir, 41);
+    // A `--policy` must be signed too: the agent refuses to start otherwise.
+    let p0 = signed_policy(dir, &ops, "p0", 1);
+    let p1 = signed_policy(dir, &ops, "p1", 2);
 
     let spec = AgentSpec::fake("r1")
         .with_policy(&p0)
@@ -125,11 +136,8 @@ fn console_deploy_sends_the_signature_and_unsigned_policies_are_refused() {
 fn with_trusted_keys_the_unsigned_shipped_default_is_skipped() {
     let scratch = tempfile::tempdir().expect("tempdir");
     let dir = scratch.path();
-    let ops = SecretKey::from_seed([43; 32]);
-    let keys = dir.join("ops.pub");
-    ops.public().save(&keys).expect("public key saved");
-    let p1 = write_policy(dir, "p1", 2, 64).expect("policy");
-    sign(&ops, &p1);
+    let (ops, keys) = operator_key(dir, 43);
+    let p1 = signed_policy(dir, &ops, "p1", 2);
 
     let open = Fleet::start(Topology::Peers, &[AgentSpec::fake("r1")]).expect("agent starts");
     runs(&open.console().expect("console binary"), "standup");

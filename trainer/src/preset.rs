@@ -96,13 +96,9 @@ impl Preset {
                     w.beta, w.iterations
                 )));
             }
-            let b = w.balance;
-            let gains = [b.k_roll, b.k_pitch, b.d_roll, b.d_pitch, b.level];
-            if !gains.iter().all(|k| k.is_finite() && k.abs() <= 10.0) {
-                return Err(invalid(format!(
-                    "warm_start.balance gains must be within ±10, got {b:?}"
-                )));
-            }
+            w.balance
+                .validate()
+                .map_err(|e| invalid(format!("warm_start.{e}")))?;
         }
         if let Some(sizes) = &p.pipeline {
             sizes.validate().map_err(invalid)?;

@@ -27,6 +27,33 @@ pub struct Balance {
     pub level: f32,
 }
 
+impl Balance {
+    /// The largest gain accepted: beyond it every tilt saturates the joints.
+    pub const MAX_GAIN: f32 = 10.0;
+
+    /// Checks every gain is finite and within ±[`Self::MAX_GAIN`]; the message names them all.
+    pub fn validate(&self) -> Result<(), String> {
+        let gains = [
+            self.k_roll,
+            self.k_pitch,
+            self.d_roll,
+            self.d_pitch,
+            self.level,
+        ];
+        if gains
+            .iter()
+            .all(|k| k.is_finite() && k.abs() <= Self::MAX_GAIN)
+        {
+            Ok(())
+        } else {
+            Err(format!(
+                "balance gains must be finite and within ±{}, got {self:?}",
+                Self::MAX_GAIN
+            ))
+        }
+    }
+}
+
 /// [`pose_tracker`] whose target posture leans the legs against the tilt: q* + (k_roll·g_y at each scapula,
 /// −k_pitch·g_x at each hip). A posture held with the legs fixed in the body frame topples once the centre of mass
 /// leaves the ±0.22 m stance (≈ 20° of roll at 0.6 m); legs kept under the body in the world do not.

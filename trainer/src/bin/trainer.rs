@@ -1,7 +1,7 @@
 //! `trainer`: train a skill with PPO, evaluate a policy in the agent's runtime, export a checkpoint as a policy file;
 //! make signing keys and sign policies; push a policy to robots behind an eval gate and a canary (feature `net`).
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use sim::{InitKind, Robot, TerrainConfig};
@@ -428,18 +428,15 @@ fn main() -> Result<()> {
             if !(gain.is_finite() && gain >= 0.0) {
                 bail!("--gain must be a finite number >= 0, got {gain}");
             }
-            if ![k_roll, k_pitch, level]
-                .iter()
-                .all(|k| k.is_finite() && k.abs() <= 10.0)
-            {
-                bail!("--k-roll, --k-pitch and --level must be within ±10, got {k_roll}, {k_pitch} and {level}");
-            }
             let balance = Balance {
                 k_roll,
                 k_pitch,
                 level,
                 ..Balance::default()
             };
+            balance
+                .validate()
+                .map_err(|e| anyhow!("--k-roll, --k-pitch, --level: {e}"))?;
             let robot = Arc::new(Robot::load(&robot)?);
             let controller = match (policy, scripted) {
                 (Some(policy), _) => agent::policy::PolicyFile::load(&policy, &robot_spec(&robot))
