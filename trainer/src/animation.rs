@@ -1,7 +1,7 @@
 //! One recovery, recorded: the policy runs in the agent's runtime from a given start while the software renderer
 //! writes a GIF and the hip − knee torque of every leg is traced (the report's animation and its Fig. 9 traces).
 
-use agent::policy::Controller;
+use crate::act::Act;
 use sim::render::{overlay_text, render, Camera, GifWriter, RenderError, TextStyle};
 use sim::scene::scene_of;
 use sim::{Env, EnvConfig, ObsNoise, Pose, Randomization, Robot, Rotation, Vector};
@@ -45,8 +45,8 @@ pub struct Trace {
 }
 
 /// Runs `seconds` of `controller` from `start`; writes a `width`×`height` GIF at 25 frames/s when `gif` is given.
-pub fn record(
-    controller: &Controller,
+pub fn record<A: Act>(
+    controller: &A,
     robot: Arc<Robot>,
     start: &Start,
     seconds: f32,

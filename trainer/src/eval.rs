@@ -2,7 +2,7 @@
 //! success height within 5 s of the start, held for 0.5 s, counted from the first touchdown), time to recover, and the smoothness measures of the
 //! paper's Table 4 — σ of the action rate a_t − a_{t−1} and of the joint acceleration, overall and per joint.
 
-use agent::policy::Controller;
+use crate::act::Act;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sim::{
@@ -174,8 +174,8 @@ struct Episode {
     qdd: Moments,
 }
 
-fn run_episode(
-    controller: &Controller,
+fn run_episode<A: Act>(
+    controller: &A,
     robot: &Arc<Robot>,
     env_cfg: &Arc<EnvConfig>,
     cfg: &EvalConfig,
@@ -259,7 +259,7 @@ fn run_episode(
 }
 
 /// Runs `cfg.episodes` episodes in parallel (each its own seed, no randomisation or pushes, sensor noise on).
-pub fn evaluate(controller: &Controller, robot: Arc<Robot>, cfg: &EvalConfig) -> EvalReport {
+pub fn evaluate<A: Act>(controller: &A, robot: Arc<Robot>, cfg: &EvalConfig) -> EvalReport {
     let mix = match cfg.init {
         InitKind::RandomDrop => (1.0, 0.0, 0.0),
         InitKind::UprightDrop => (0.0, 1.0, 0.0),

@@ -1,7 +1,7 @@
 //! The imitation term of ARS (paper eq. 9): L = L_PPO + β·‖π_teacher(s) − π(s)‖², on the states the learner itself
 //! visits (DAgger: the teacher labels every state of the learner's rollout; its own actions never reach the env).
 
-use agent::policy::{Controller, Scratch};
+use crate::act::Act;
 use burn::tensor::Tensor;
 
 /// Labels states with the action a teacher would take.
@@ -11,14 +11,15 @@ pub trait Teacher: Send {
     fn label(&mut self, raw_obs: &[f32], out: &mut [f32]);
 }
 
-/// A policy in the agent's runtime (a single network or π_base's selector + skills) as a teacher.
-pub struct ControllerTeacher {
-    controller: Controller,
-    scratch: Scratch,
+/// A policy as a teacher: one in the agent's runtime (a single network or π_base's selector + skills), or a
+/// scripted reference.
+pub struct PolicyTeacher<A: Act> {
+    controller: A,
+    scratch: A::Scratch,
 }
 
-impl ControllerTeacher {
-    pub fn new(controller: Controller) -> Self {
+impl<A: Act> PolicyTeacher<A> {
+    pub fn new(controller: A) -> Self {
         let scratch = controller.scratch();
         Self {
             controller,
@@ -27,15 +28,23 @@ impl ControllerTeacher {
     }
 }
 
-impl Teacher for ControllerTeacher {
+impl<A: Act + Send> Teacher for PolicyTeacher<A> {
     /// The teacher's actions clipped as the env clips them (±[`sim::action::ACTION_CLIP`]): beyond the clip an
     /// action has no further effect, and an unclipped label there (a tracker far from its posture asks for ±30)
     /// would dominate the squared loss with a difference the robot never feels.
     fn label(&mut self, raw_obs: &[f32], out: &mut [f32]) {
-        let (od, ad) = (self.controller.obs_dim(), self.controller.act_dim());
         let clip = sim::action::ACTION_CLIP;
-        for (o, a) in raw_obs.chunks_exact(od).zip(out.chunks_exact_mut(ad)) {
-            self.controller.act(o, &mut self.scratch, a);
+        for (o, a) in raw_obs
+            .chunks_exact(sim::OBS_DIM)
+            .zip(out.chunks_exact_mut(sim::ACTION_DIM))
+        {
+            let (Ok(o), Ok(a)) = (
+                <&[f32; sim::OBS_DIM]>::try_from(o),
+                <&mut [f32; sim::ACTION_DIM]>::try_from(a),
+            ) else {
+                continue; // chunks_exact yields only full chunks
+            };
+            self.controller.act(o, &mut self.scratch, &mut *a);
             for v in a.iter_mut() {
                 *v = if v.is_finite() {
                     v.clamp(-clip, clip)
@@ -68,8 +77,7 @@ mod tests {
     fn labels_are_clipped_as_the_env_clips_actions() {
         let robot = sim::Robot::aidin8().unwrap();
         // Gain 10 far from the posture: the tracker asks for up to 10·2.4 = 24 at a folded knee.
-        let mut t =
-            ControllerTeacher::new(crate::scripted::pose_tracker("t", robot.standing(), 10.0));
+        let mut t = PolicyTeacher::new(crate::scripted::pose_tracker("t", robot.standing(), 10.0));
         let mut obs = vec![0.0; sim::OBS_DIM];
         obs[sim::observation::layout::Q..][..sim::NUM_JOINTS].copy_from_slice(robot.sitting());
         let mut a = vec![0.0; sim::ACTION_DIM];

@@ -12,6 +12,7 @@
 //! Fleet side: [`keys`] (`trainer keygen` / `sign`: ed25519 policy signatures) and, with the default feature `net`,
 //! [`push`] (`trainer push`: eval gate, canary, rollout over Zenoh). `--no-default-features` builds without Zenoh.
 
+pub mod act;
 pub mod actor_critic;
 pub mod adaptive_lr;
 pub mod allocator;
@@ -45,6 +46,7 @@ pub mod push;
 pub mod report;
 pub mod reward;
 pub mod robot_env;
+pub mod roll_over;
 pub mod rollout;
 pub mod scripted;
 pub mod selector_env;

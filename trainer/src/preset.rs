@@ -36,6 +36,9 @@ pub struct WarmStart {
     pub iterations: u64,
     #[serde(default)]
     pub balance: crate::scripted::Balance,
+    /// The angles of the roll-over reference, for tasks whose reference it is.
+    #[serde(default)]
+    pub roll_over: crate::roll_over::RollOverConfig,
 }
 
 impl WarmStart {
@@ -99,6 +102,9 @@ impl Preset {
             w.balance
                 .validate()
                 .map_err(|e| invalid(format!("warm_start.{e}")))?;
+            w.roll_over
+                .validate()
+                .map_err(|e| invalid(format!("warm_start.roll_over: {e}")))?;
         }
         if let Some(sizes) = &p.pipeline {
             sizes.validate().map_err(invalid)?;
@@ -172,5 +178,13 @@ mod tests {
             Preset::resolve("huge"),
             Err(PresetError::Unknown(_))
         ));
+        let e = Preset::parse(
+            "num_envs = 4\niterations = 1\ncheckpoint_every = 1\n[warm_start]\nbeta = 1.0\niterations = 1\n\
+             roll_over = { push_hip = 9.0 }",
+            "t",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("push_hip"), "{e}");
     }
 }

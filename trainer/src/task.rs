@@ -13,6 +13,17 @@ pub enum Posture {
     Sitting,
 }
 
+/// The scripted reference a preset's warm start imitates for this task.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Reference {
+    /// Straight to q_task, the legs leaning by the preset's balance gains (`scripted::balance_tracker`).
+    #[default]
+    Tracker,
+    /// Roll over the low side, then sit (`roll_over::RollOver`): the self-right skill's.
+    RollOver,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TaskConfig {
@@ -31,6 +42,8 @@ pub struct TaskConfig {
     /// The initial-state mix; fields left out keep their defaults.
     #[serde(default)]
     pub init: InitConfig,
+    #[serde(default)]
+    pub reference: Reference,
 }
 
 fn default_alpha() -> f32 {
@@ -141,6 +154,12 @@ mod tests {
         let single = TaskConfig::resolve("singlenet").unwrap();
         assert!(single.upright_gate && !ars.upright_gate);
         assert_eq!(single.weights, s.weights);
+        assert_eq!(s.reference, Reference::Tracker);
+        assert_eq!(
+            r.reference,
+            Reference::RollOver,
+            "self-right imitates the roll-over"
+        );
     }
 
     #[test]
@@ -159,5 +178,9 @@ mod tests {
         let text =
             include_str!("../tasks/standup.toml").replace("p_standing = 0.2", "p_standing = -1.0");
         assert!(TaskConfig::parse(&text, "t").is_err());
+        let text = include_str!("../tasks/selfright.toml")
+            .replace("reference = \"roll-over\"", "reference = \"cartwheel\"");
+        let e = TaskConfig::parse(&text, "t").unwrap_err().to_string();
+        assert!(e.contains("cartwheel"), "{e}");
     }
 }

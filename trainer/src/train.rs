@@ -3,13 +3,14 @@
 
 use crate::checkpoint::CheckpointError;
 use crate::eval::{evaluate, EvalConfig, EvalReport};
-use crate::imitation::ControllerTeacher;
+use crate::imitation::PolicyTeacher;
 use crate::policy_io::{single_policy, to_mlp};
 use crate::preset::{Preset, PresetError};
 use crate::robot_env::RobotEnv;
+use crate::roll_over::RollOver;
 use crate::scripted::balance_tracker;
 use crate::selector_env::{SelectorEnv, SelectorEnvError};
-use crate::task::{TaskConfig, TaskError};
+use crate::task::{Reference, TaskConfig, TaskError};
 use crate::vec_env::VecEnv;
 use crate::{Ppo, PpoError};
 use agent::policy::{Controller, Mlp, PolicyError, PolicyFile, TrainingMeta};
@@ -48,6 +49,8 @@ pub enum TrainError {
     Selector(#[from] SelectorEnvError),
     #[error("a skill of the selector must be a single network")]
     SkillNotSingle,
+    #[error("warm start: {0}")]
+    Config(String),
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> TrainError + '_ {
@@ -249,7 +252,7 @@ pub fn run_stage(
     };
     // The teacher is not part of the checkpoint: a resumed stage gets it again here.
     if let Some((teacher, beta)) = &args.teacher {
-        ppo.set_teacher(Box::new(ControllerTeacher::new(teacher.clone())), *beta)?;
+        ppo.set_teacher(Box::new(PolicyTeacher::new(teacher.clone())), *beta)?;
     }
     let metrics = out.join("metrics.jsonl");
     let mut log = std::fs::OpenOptions::new()
@@ -268,9 +271,7 @@ pub fn run_stage(
             .filter(|_| args.teacher.is_none());
         match warm_start.and_then(|w| Some((w, w.beta_at(ppo.iteration())?))) {
             Some((w, beta)) if !ppo.set_imitation_beta(beta) => {
-                let posture = task.q_task(&args.robot);
-                let reference = balance_tracker("warm-start", &posture, 10.0, w.balance);
-                ppo.set_teacher(Box::new(ControllerTeacher::new(reference)), beta)?;
+                ppo.set_teacher(warm_start_teacher(task, &args.robot, w)?, beta)?;
             }
             Some(_) => {}
             None if args.teacher.is_none() => ppo.clear_teacher(),
@@ -378,4 +379,24 @@ pub fn run_stage(
     })?;
     std::fs::write(&path, text).map_err(io(&path))?;
     Ok(summary)
+}
+
+/// The scripted reference of `task`'s warm start, as a teacher.
+fn warm_start_teacher(
+    task: &TaskConfig,
+    robot: &Robot,
+    w: &crate::preset::WarmStart,
+) -> Result<Box<dyn crate::imitation::Teacher>, TrainError> {
+    Ok(match task.reference {
+        Reference::Tracker => Box::new(PolicyTeacher::new(balance_tracker(
+            "warm-start",
+            &task.q_task(robot),
+            10.0,
+            w.balance,
+        ))),
+        Reference::RollOver => Box::new(PolicyTeacher::new(
+            RollOver::new(w.roll_over, robot.sitting(), robot.standing())
+                .map_err(TrainError::Config)?,
+        )),
+    })
 }

@@ -10,6 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use trainer::eval::{evaluate, EvalConfig};
 use trainer::policy_io::robot_spec;
+use trainer::roll_over::{RollOver, RollOverConfig};
 use trainer::scripted::{balance_tracker, limp, Balance};
 use trainer::train::{export, train, TrainArgs};
 
@@ -33,6 +34,8 @@ enum Scripted {
     Standing,
     Sitting,
     Limp,
+    /// The scripted self-right (`trainer::roll_over`), at its default angles.
+    RollOver,
 }
 
 #[derive(Subcommand)]
@@ -142,6 +145,10 @@ enum Command {
             allow_negative_numbers = true
         )]
         level: f32,
+        /// Angles of `--scripted roll-over` from this TOML (fields of `trainer::roll_over::RollOverConfig`; those
+        /// left out keep their defaults).
+        #[arg(long, requires = "scripted")]
+        roll_over: Option<PathBuf>,
         #[arg(long, default_value_t = 200)]
         episodes: usize,
         #[arg(long, value_enum, default_value_t = Init::Drop)]
@@ -415,6 +422,7 @@ fn main() -> Result<()> {
             k_roll,
             k_pitch,
             level,
+            roll_over,
             episodes,
             init,
             task,
@@ -438,6 +446,28 @@ fn main() -> Result<()> {
                 .validate()
                 .map_err(|e| anyhow!("--k-roll, --k-pitch, --level: {e}"))?;
             let robot = Arc::new(Robot::load(&robot)?);
+            let cfg = EvalConfig {
+                episodes,
+                init: match init {
+                    Init::Drop => InitKind::RandomDrop,
+                    Init::Upright => InitKind::UprightDrop,
+                    Init::Standing => InitKind::Standing,
+                },
+                terrain: if stairs > 0.0 {
+                    TerrainConfig::Stairs {
+                        rise: stairs,
+                        tread: 0.3,
+                    }
+                } else {
+                    TerrainConfig::Flat
+                },
+                starts: match &task {
+                    Some(t) => trainer::task::TaskConfig::resolve(t)?.init,
+                    None => Default::default(),
+                },
+                ..Default::default()
+            };
+            cfg.terrain.validate().map_err(anyhow::Error::msg)?;
             let controller = match (policy, scripted) {
                 (Some(policy), _) => agent::policy::PolicyFile::load(&policy, &robot_spec(&robot))
                     .with_context(|| format!("loading {}", policy.display()))?
@@ -450,38 +480,19 @@ fn main() -> Result<()> {
                     balance_tracker("sitting", robot.sitting(), gain, balance)
                 }
                 (None, Some(Scripted::Limp)) => limp(),
+                (None, Some(Scripted::RollOver)) => {
+                    let config = match &roll_over {
+                        Some(path) => RollOverConfig::load(path)?,
+                        None => RollOverConfig::default(),
+                    };
+                    let r = RollOver::new(config, robot.sitting(), robot.standing())
+                        .map_err(anyhow::Error::msg)?;
+                    let report = evaluate(&r, robot, &cfg);
+                    return finish_eval(&report, json.as_deref());
+                }
                 (None, None) => bail!("give --policy or --scripted"),
             };
-            let terrain = if stairs > 0.0 {
-                TerrainConfig::Stairs {
-                    rise: stairs,
-                    tread: 0.3,
-                }
-            } else {
-                TerrainConfig::Flat
-            };
-            terrain.validate().map_err(anyhow::Error::msg)?;
-            let cfg = EvalConfig {
-                episodes,
-                init: match init {
-                    Init::Drop => InitKind::RandomDrop,
-                    Init::Upright => InitKind::UprightDrop,
-                    Init::Standing => InitKind::Standing,
-                },
-                terrain,
-                starts: match &task {
-                    Some(t) => trainer::task::TaskConfig::resolve(t)?.init,
-                    None => Default::default(),
-                },
-                ..Default::default()
-            };
-            let report = evaluate(&controller, robot, &cfg);
-            print!("{}", report.table());
-            if let Some(path) = json {
-                std::fs::write(&path, serde_json::to_string_pretty(&report)?)
-                    .with_context(|| format!("writing {}", path.display()))?;
-            }
-            Ok(())
+            finish_eval(&evaluate(&controller, robot, &cfg), json.as_deref())
         }
         Command::Keygen { out } => {
             let pair = trainer::keys::keygen(&out)?;
@@ -568,4 +579,14 @@ impl trainer::pipeline::Observer for StageBars {
             ));
         }
     }
+}
+
+/// Prints an evaluation's table and writes its JSON when asked.
+fn finish_eval(report: &trainer::eval::EvalReport, json: Option<&std::path::Path>) -> Result<()> {
+    print!("{}", report.table());
+    if let Some(path) = json {
+        std::fs::write(path, serde_json::to_string_pretty(report)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
 }

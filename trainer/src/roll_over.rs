@@ -1,0 +1,426 @@
+//! A scripted self-righting reference: roll the body over its side, chosen by which side is already lower, then
+//! fold into the sitting posture. It is a function of the observation alone (roll from the projected gravity, the
+//! joint angles), so a learner can be taught it state by state (DAgger), and it is piecewise — not a network.
+//!
+//! Bands of the roll angle a = |atan2(g_y, −g_z)| (0 upright, 180° on the back); the low side is the one gravity
+//! points to (g_y > 0: left), the left side when the body is level within `level_band`:
+//! - a ≥ `push_above` (on the back): every leg swings its hip to `push_hip` with the knee folded, pointing at the
+//!   ground, the scapulae inward: the body rises onto its knees. Once the high side's hips are there, the low
+//!   side's legs fold out of the way (scapula neutral, hip 0, knee as sitting) and the high side's scapulae sweep
+//!   outward, rolling the body over the low side's edge;
+//! - `extend_above` ≤ a < `push_above` (on the side): the high side reaches for the ground beyond the body
+//!   (standing posture) while the low side levers the body up on its back edge (hip at `push_hip`, scapula outward);
+//! - `sit_above` ≤ a < `extend_above` (tilted, feet toward the ground): the low side extends (standing, scapula
+//!   outward by `extend_scap`), the high side folds (sitting): the low side pushes the body level;
+//! - a < `sit_above`: the sitting posture, the self-right skill's target.
+
+use crate::act::Act;
+use serde::{Deserialize, Serialize};
+use sim::observation::layout;
+use sim::{ACTION_DIM, NUM_JOINTS, NUM_LEGS, OBS_DIM};
+
+/// The angles of the reference (rad, except the bands in degrees of roll).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RollOverConfig {
+    pub sit_above: f32,
+    pub extend_above: f32,
+    pub push_above: f32,
+    /// |g_y| below which the body counts as level and rolls over its left side.
+    pub level_band: f32,
+    /// Hip angle of a leg pointing at the ground when on the back (front legs; the hind legs mirror it).
+    pub push_hip: f32,
+    /// Knee fold of a pushing leg: folded, the knee reaches the ground first and the hip lifts the body around it.
+    pub push_knee: f32,
+    /// Scapula of a pushing leg before and after the lift (+: outward).
+    pub push_scap: f32,
+    pub sweep_scap: f32,
+    /// How close to `push_hip` the hips must be before the low side folds and the sweep starts: the high side's
+    /// always, the low side's too while the roll is above `rolling_below` (the body is up on all four legs
+    /// before it is tipped; a roll that stalls up there brings the low side back to push and tries again).
+    pub lift_tolerance: f32,
+    pub rolling_below: f32,
+    /// Hip of the low side's legs once folded out of the way on the back (front legs; the hind legs mirror it).
+    pub fold_hip: f32,
+    /// The low side on its side: scapula outward and knee while it levers the body up.
+    pub lever_scap: f32,
+    pub lever_knee: f32,
+    /// Scapula outward of the low side's extended legs in the tilted band.
+    pub extend_scap: f32,
+    /// a = gain·(q* − q); 10 puts the PD target on q* (within the action clip).
+    pub gain: f32,
+}
+
+impl Default for RollOverConfig {
+    fn default() -> Self {
+        Self {
+            sit_above: 30.0,
+            extend_above: 53.0,
+            push_above: 119.0,
+            level_band: 0.1,
+            push_hip: 2.6,
+            push_knee: 2.6,
+            push_scap: -0.7,
+            sweep_scap: 0.7,
+            lift_tolerance: 0.4,
+            rolling_below: 180.0,
+            fold_hip: 0.0,
+            lever_scap: 0.583,
+            lever_knee: 0.5,
+            extend_scap: 0.317,
+            gain: 10.0,
+        }
+    }
+}
+
+/// A roll-over TOML that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum RollOverError {
+    #[error("cannot read roll-over angles {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("invalid roll-over angles {path}: {message}")]
+    Invalid { path: String, message: String },
+}
+
+impl RollOverConfig {
+    /// Reads and validates a TOML file of angles; fields left out keep their defaults.
+    pub fn load(path: &std::path::Path) -> Result<Self, RollOverError> {
+        let text = std::fs::read_to_string(path).map_err(|source| RollOverError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let invalid = |message: String| RollOverError::Invalid {
+            path: path.display().to_string(),
+            message,
+        };
+        let config: Self = toml::from_str(&text).map_err(|e| invalid(e.to_string()))?;
+        config.validate().map_err(invalid)?;
+        Ok(config)
+    }
+
+    /// Bands ordered within 0–180°, angles finite and within ±π, gain positive; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let bands = [
+            self.sit_above,
+            self.extend_above,
+            self.push_above,
+            self.rolling_below,
+        ];
+        if !bands
+            .iter()
+            .all(|b| b.is_finite() && (0.0..=180.0).contains(b))
+            || !bands.windows(2).all(|w| w[0] <= w[1])
+        {
+            return Err(format!(
+                "roll-over bands must satisfy 0 ≤ sit_above ≤ extend_above ≤ push_above ≤ rolling_below ≤ 180, \
+                 got {bands:?}"
+            ));
+        }
+        let angles = [
+            ("level_band", self.level_band),
+            ("push_hip", self.push_hip),
+            ("push_knee", self.push_knee),
+            ("push_scap", self.push_scap),
+            ("sweep_scap", self.sweep_scap),
+            ("lift_tolerance", self.lift_tolerance),
+            ("fold_hip", self.fold_hip),
+            ("lever_scap", self.lever_scap),
+            ("lever_knee", self.lever_knee),
+            ("extend_scap", self.extend_scap),
+        ];
+        for (name, v) in angles {
+            if !v.is_finite() || v.abs() > std::f32::consts::PI {
+                return Err(format!(
+                    "roll-over {name} must be finite and within ±π, got {v}"
+                ));
+            }
+        }
+        if !(self.gain.is_finite() && self.gain > 0.0 && self.gain <= 100.0) {
+            return Err(format!(
+                "roll-over gain must be in (0, 100], got {}",
+                self.gain
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The reference, with the robot's postures it folds into and extends to.
+#[derive(Clone, Debug)]
+pub struct RollOver {
+    config: RollOverConfig,
+    sitting: [f32; NUM_JOINTS],
+    standing: [f32; NUM_JOINTS],
+}
+
+/// +1 for a left leg, −1 for a right one; +1 front, −1 hind (joint order FL, FR, HL, HR).
+fn side_front(leg: usize) -> (f32, f32) {
+    (
+        if leg.is_multiple_of(2) { 1.0 } else { -1.0 },
+        if leg < 2 { 1.0 } else { -1.0 },
+    )
+}
+
+impl RollOver {
+    pub fn new(
+        config: RollOverConfig,
+        sitting: &[f32; NUM_JOINTS],
+        standing: &[f32; NUM_JOINTS],
+    ) -> Result<Self, String> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            sitting: *sitting,
+            standing: *standing,
+        })
+    }
+
+    pub fn config(&self) -> &RollOverConfig {
+        &self.config
+    }
+
+    /// The joint targets q* for an observation.
+    pub fn targets(&self, obs: &[f32; OBS_DIM]) -> [f32; NUM_JOINTS] {
+        let c = &self.config;
+        let g = &obs[layout::GRAVITY..layout::GRAVITY + 3];
+        let q = &obs[layout::Q..layout::Q + NUM_JOINTS];
+        let roll = g[1].atan2(-g[2]).abs().to_degrees();
+        let low_side = if g[1].abs() < c.level_band {
+            1.0
+        } else {
+            g[1].signum()
+        };
+        let mut out = self.sitting;
+        if roll < c.sit_above {
+            return out;
+        }
+        let lifted = (0..NUM_LEGS).all(|leg| {
+            let (side, front) = side_front(leg);
+            (side == low_side && roll < c.rolling_below)
+                || front * q[3 * leg + 1] > c.push_hip - c.lift_tolerance
+        });
+        for leg in 0..NUM_LEGS {
+            let (side, front) = side_front(leg);
+            let high = side != low_side;
+            let pose = |p: &[f32; NUM_JOINTS]| [p[3 * leg], p[3 * leg + 1], p[3 * leg + 2]];
+            let (sit, stand) = (pose(&self.sitting), pose(&self.standing));
+            let leg_q = if roll < c.extend_above {
+                if high {
+                    sit
+                } else {
+                    [side * c.extend_scap, stand[1], stand[2]]
+                }
+            } else if roll < c.push_above {
+                if high {
+                    stand
+                } else {
+                    [
+                        -side * c.lever_scap,
+                        front * c.push_hip,
+                        -front * c.lever_knee,
+                    ]
+                }
+            } else if high || !lifted {
+                let scap = if lifted && high {
+                    c.sweep_scap
+                } else {
+                    c.push_scap
+                };
+                [-side * scap, front * c.push_hip, -front * c.push_knee]
+            } else {
+                [0.0, front * c.fold_hip, sit[2]]
+            };
+            out[3 * leg..3 * leg + 3].copy_from_slice(&leg_q);
+        }
+        out
+    }
+}
+
+impl Act for RollOver {
+    type Scratch = ();
+
+    fn scratch(&self) {}
+
+    fn act(&self, obs: &[f32; OBS_DIM], _: &mut (), out: &mut [f32; ACTION_DIM]) {
+        let target = self.targets(obs);
+        for j in 0..ACTION_DIM {
+            out[j] = self.config.gain * (target[j] - obs[layout::Q + j]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim::Robot;
+    use std::sync::Arc;
+
+    fn reference(robot: &Robot) -> RollOver {
+        RollOver::new(RollOverConfig::default(), robot.sitting(), robot.standing()).unwrap()
+    }
+
+    /// An observation with this projected gravity and these joint angles, everything else zero.
+    fn obs(g: [f32; 3], q: &[f32; NUM_JOINTS]) -> [f32; OBS_DIM] {
+        let mut o = [0.0; OBS_DIM];
+        o[layout::GRAVITY..layout::GRAVITY + 3].copy_from_slice(&g);
+        o[layout::Q..layout::Q + NUM_JOINTS].copy_from_slice(q);
+        o
+    }
+
+    fn leg(q: &[f32; NUM_JOINTS], l: usize) -> [f32; 3] {
+        [q[3 * l], q[3 * l + 1], q[3 * l + 2]]
+    }
+
+    #[test]
+    fn upright_it_sits() {
+        let robot = Robot::aidin8().unwrap();
+        let r = reference(&robot);
+        let t = r.targets(&obs([0.1, -0.2, -0.97], robot.standing()));
+        assert_eq!(&t, robot.sitting());
+    }
+
+    #[test]
+    fn on_the_back_it_lifts_on_all_legs_then_folds_the_low_side_and_sweeps_the_high_side() {
+        let robot = Robot::aidin8().unwrap();
+        let r = reference(&robot);
+        let c = *r.config();
+        // Rolled 175° with the left side lower (g_y > 0), legs sitting: every leg pushes, scapula inward.
+        let (s, k) = (5f32.to_radians().sin(), 5f32.to_radians().cos());
+        let t = r.targets(&obs([0.0, s, k], robot.sitting()));
+        for l in 0..NUM_LEGS {
+            let (side, front) = side_front(l);
+            let want = [
+                -side * c.push_scap,
+                front * c.push_hip,
+                -front * c.push_knee,
+            ];
+            assert_eq!(leg(&t, l), want, "leg {l} pushes");
+            assert!(side * want[0] > 0.0, "the push is inward of the hip");
+        }
+        // The high (right) side's hips are up: the left folds away, the right sweeps outward.
+        let mut q = *robot.sitting();
+        for l in [1, 3] {
+            q[3 * l + 1] = t[3 * l + 1];
+        }
+        let t = r.targets(&obs([0.0, s, k], &q));
+        for l in [0, 2] {
+            let (_, front) = side_front(l);
+            assert_eq!(
+                leg(&t, l),
+                [0.0, front * c.fold_hip, robot.sitting()[3 * l + 2]]
+            );
+        }
+        for l in [1, 3] {
+            let (side, front) = side_front(l);
+            assert_eq!(
+                leg(&t, l),
+                [
+                    -side * c.sweep_scap,
+                    front * c.push_hip,
+                    -front * c.push_knee
+                ]
+            );
+        }
+    }
+
+    #[test]
+    fn the_low_side_is_the_side_gravity_points_to() {
+        let robot = Robot::aidin8().unwrap();
+        let r = reference(&robot);
+        let c = *r.config();
+        // 90° right side down (g_y = −1): the left (high) side reaches out standing, the right levers.
+        let t = r.targets(&obs([0.0, -1.0, 0.0], robot.sitting()));
+        for l in 0..NUM_LEGS {
+            let (side, front) = side_front(l);
+            let want = if side > 0.0 {
+                leg(robot.standing(), l)
+            } else {
+                [
+                    -side * c.lever_scap,
+                    front * c.push_hip,
+                    -front * c.lever_knee,
+                ]
+            };
+            assert_eq!(leg(&t, l), want, "leg {l}");
+        }
+        // 45° left side down: the left legs extend with the scapula outward, the right ones sit.
+        let a = 45f32.to_radians();
+        let t = r.targets(&obs([0.0, a.sin(), -a.cos()], robot.sitting()));
+        for l in 0..NUM_LEGS {
+            let (side, _) = side_front(l);
+            let st = leg(robot.standing(), l);
+            let want = if side > 0.0 {
+                [c.extend_scap, st[1], st[2]]
+            } else {
+                leg(robot.sitting(), l)
+            };
+            assert_eq!(leg(&t, l), want, "leg {l}");
+        }
+    }
+
+    #[test]
+    fn the_action_puts_the_pd_target_on_the_reference() {
+        let robot = Robot::aidin8().unwrap();
+        let r = reference(&robot);
+        // Near the target, where the action clip does not bind.
+        let q: [f32; NUM_JOINTS] = std::array::from_fn(|j| robot.sitting()[j] + 0.02);
+        let o = obs([0.0, 0.0, -1.0], &q);
+        let mut a = [0.0; ACTION_DIM];
+        r.act(&o, &mut (), &mut a);
+        let target = sim::action::joint_targets(&q, &a);
+        for (j, (t, s)) in target.iter().zip(robot.sitting()).enumerate() {
+            assert!((t - s).abs() < 1e-5, "joint {j}");
+        }
+    }
+
+    #[test]
+    fn more_random_drops_end_feet_down_than_with_the_sitting_tracker() {
+        // The first 40 of the evaluation's drops (uniformly random orientation, random joints): 26 against 18 when
+        // this was written — the bands that roll the body off its side and level it are where the gain is.
+        let robot = Arc::new(Robot::aidin8().unwrap());
+        let cfg = crate::eval::EvalConfig {
+            episodes: 40,
+            ..Default::default()
+        };
+        let sitting = crate::scripted::pose_tracker("sit", robot.sitting(), 10.0);
+        let tracker = crate::eval::evaluate(&sitting, robot.clone(), &cfg).feet_down_rate;
+        let rolled = crate::eval::evaluate(&reference(&robot), robot, &cfg).feet_down_rate;
+        assert!(
+            rolled >= tracker + 0.1,
+            "roll-over {rolled:.3} against the sitting tracker {tracker:.3}"
+        );
+    }
+
+    #[test]
+    fn bad_angles_are_refused_with_the_field_named() {
+        let unordered = RollOverConfig {
+            extend_above: 130.0,
+            ..Default::default()
+        };
+        assert!(unordered.validate().unwrap_err().contains("bands"));
+        let nan = RollOverConfig {
+            push_hip: f32::NAN,
+            ..Default::default()
+        };
+        assert!(nan.validate().unwrap_err().contains("push_hip"));
+        let gain = RollOverConfig {
+            gain: 0.0,
+            ..Default::default()
+        };
+        assert!(gain.validate().unwrap_err().contains("gain"));
+        let dir = std::env::temp_dir().join(format!("ars-roll-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("r.toml");
+        std::fs::write(&path, "push_hip = 2.5\nwobble = 1\n").unwrap();
+        assert!(RollOverConfig::load(&path)
+            .unwrap_err()
+            .to_string()
+            .contains("wobble"));
+        std::fs::write(&path, "push_hip = 2.5\n").unwrap();
+        assert_eq!(RollOverConfig::load(&path).unwrap().push_hip, 2.5);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
