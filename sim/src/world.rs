@@ -134,6 +134,10 @@ impl World {
         ip.num_solver_iterations = physics.solver_iterations;
         ip.num_internal_pgs_iterations = physics.pgs_iterations;
         ip.normalized_prediction_distance = physics.prediction_distance;
+        // No CCD: at 400 Hz a 3 cm foot would have to move faster than ~12 m/s to skip through the ground in one
+        // step, far beyond a fall or a kick (and a joint that fast is a fault). Rapier otherwise runs its
+        // fast-body test on every link after every solve.
+        ip.max_ccd_substeps = 0;
         terrain.insert(&mut pw.colliders, body.friction);
 
         let mut urdf = robot.template.clone();

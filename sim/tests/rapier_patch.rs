@@ -1,6 +1,13 @@
 //! Guards the vendored, performance-patched rapier3d (vendor/rapier3d): a fixed 2 s scenario must end where the
-//! unpatched rapier3d 0.36.1 put it. The expected figures were recorded with the crates.io rapier3d before any patch;
-//! the patches only reorder floating-point work, so the trajectories may differ by rounding alone.
+//! unpatched rapier3d 0.36.1 put it, and where the patched crate put it when its figures were last recorded.
+//!
+//! Patches 1–5 (vendor/rapier3d/PATCHES.md) were bit-exact. Patches 6–10 (tree-sparse factorisation, composite
+//! rigid-body mass matrices, summed Coriolis products) evaluate the same equations with other roundings, so the
+//! figures were re-derived: `patched` is what patches 1–10 give, `unpatched` what the crates.io release gave.
+//! Measured distance between the two: after 0.25 s 1.2e-7 in positions/quaternion and 1.6e-6 rad/s in joint
+//! velocities, after 2 s 5.4e-7 and 7.5e-5 rad/s. So `patched` is checked to about ten times the rounding drift
+//! (0.25 s: 1e-5 / 1e-4, 2 s: 1e-4 / 1e-3), which any change to the dynamics themselves exceeds, and `unpatched`
+//! keeps the tolerances it had.
 
 use sim::{BodyParams, PhysicsParams, Pose, Robot, Rotation, Terrain, Vector, World, NUM_JOINTS};
 use std::sync::Arc;
@@ -79,7 +86,39 @@ fn check(f: &Final, want: &Final, tol_pos: f32, tol_vel: f32) {
 /// 0.25 s: the fall with its first contacts and one target change.
 #[test]
 fn short_drop_matches_unpatched_rapier() {
-    let want = Final {
+    let patched = Final {
+        pos: [0.0031824093, 0.00018673473, 0.3991314],
+        quat: [0.15034339, 0.9886183, 0.005428579, 0.0010621359],
+        q: [
+            0.017120782,
+            0.94312924,
+            -0.71364367,
+            -0.20855084,
+            0.38747758,
+            -1.4361293,
+            -0.09995257,
+            -0.7044514,
+            1.585485,
+            0.15216517,
+            -0.5879703,
+            1.1710318,
+        ],
+        qd: [
+            -0.55959934,
+            -2.9605553,
+            -0.9834432,
+            2.2806182,
+            1.6734104,
+            0.4218923,
+            0.004039038,
+            0.23623264,
+            0.050913762,
+            -1.3279788,
+            -0.3275777,
+            0.041440673,
+        ],
+    };
+    let unpatched = Final {
         pos: [0.003182415, 0.00018673911, 0.3991315],
         quat: [0.15034339, 0.9886183, 0.0054285727, 0.0010621226],
         q: [
@@ -111,13 +150,37 @@ fn short_drop_matches_unpatched_rapier() {
             0.041440666,
         ],
     };
-    check(&run(100), &want, 1e-4, 1e-3);
+    let got = run(100);
+    check(&got, &patched, 1e-5, 1e-4);
+    check(&got, &unpatched, 1e-4, 1e-3);
 }
 
 /// 2 s: landing on the back, kicking with random targets, rolling.
 #[test]
 fn two_second_drop_matches_unpatched_rapier() {
-    let want = Final {
+    let patched = Final {
+        pos: [0.011676247, 0.06112066, 0.08697817],
+        quat: [-0.025643615, 0.99898684, -0.036911435, 0.0010446184],
+        q: [
+            0.51695853,
+            0.83414876,
+            -0.8947879,
+            0.34234476,
+            0.9257096,
+            -1.2359707,
+            0.23552956,
+            -0.46696997,
+            1.2541163,
+            0.48633915,
+            -0.18643567,
+            1.4312264,
+        ],
+        qd: [
+            -1.7175585, 0.3853591, 0.18714574, -0.4279195, 1.294154, 0.3541837, 1.4640404,
+            -4.3864512, -1.2880825, -2.9216137, -2.6582365, -0.5750199,
+        ],
+    };
+    let unpatched = Final {
         pos: [0.011676349, 0.061120335, 0.086978085],
         quat: [-0.02564352, 0.9989867, -0.036911935, 0.0010446252],
         q: [
@@ -139,5 +202,7 @@ fn two_second_drop_matches_unpatched_rapier() {
             -4.3864803, -1.2880741, -2.9215548, -2.6582468, -0.5750448,
         ],
     };
-    check(&run(800), &want, 1e-3, 1e-2);
+    let got = run(800);
+    check(&got, &patched, 1e-4, 1e-3);
+    check(&got, &unpatched, 1e-3, 1e-2);
 }

@@ -8,16 +8,45 @@ use sim::{
     BodyParams, Buffers, EnvConfig, PhysicsParams, Pose, Robot, Rotation, Terrain, VecEnv, Vector,
     World, ACTION_DIM,
 };
+use std::alloc::{GlobalAlloc, Layout, System};
 use std::process::Command;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
+/// The system allocator, counting allocations: the bench reports how many one physics step makes.
+struct Counting;
+
+static ALLOCS: AtomicU64 = AtomicU64::new(0);
+
+// SAFETY: forwards every call to `System` unchanged; the counter has no effect on the memory handed out.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// µs per physics step, final base height, and heap allocations per step.
 fn step_us(
     robot: &Arc<Robot>,
     physics: &PhysicsParams,
     inverted: bool,
     steps: usize,
-) -> (f64, f32) {
+) -> (f64, f32, f64) {
     let q = *robot.standing();
     let (z, rot) = if inverted {
         (0.7, Rotation::from_rotation_x(std::f32::consts::PI))
@@ -35,14 +64,14 @@ fn step_us(
     for _ in 0..400 {
         let _ = w.step();
     }
+    let allocs = ALLOCS.load(Ordering::Relaxed);
     let t = Instant::now();
     for _ in 0..steps {
         let _ = w.step();
     }
-    (
-        t.elapsed().as_secs_f64() * 1e6 / steps as f64,
-        w.state().height,
-    )
+    let us = t.elapsed().as_secs_f64() * 1e6 / steps as f64;
+    let allocs = (ALLOCS.load(Ordering::Relaxed) - allocs) as f64 / steps as f64;
+    (us, w.state().height, allocs)
 }
 
 fn policy_steps_per_s(robot: &Arc<Robot>, n: usize, iters: usize) -> Result<f64> {
@@ -76,8 +105,14 @@ fn rss_bytes() -> u64 {
 /// MuJoCo's µs per step for (upright, inverted), from the anchor script.
 fn mujoco_anchor() -> Result<(f64, f64)> {
     let urdf = Robot::shipped_dir().join("aidin8.urdf");
+    // `../shared` beside the checkout; a worktree may sit deeper, so look upward from the crate.
+    let rel = std::path::Path::new("shared/anchors/mujoco_step.py");
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/anchors/mujoco_step.py");
+        .ancestors()
+        .skip(2)
+        .map(|d| d.join(rel))
+        .find(|p| p.is_file())
+        .with_context(|| format!("no {} above the checkout", rel.display()))?;
     let out = Command::new("python3")
         .arg(&script)
         .arg(&urdf)
@@ -104,6 +139,28 @@ fn main() -> Result<()> {
     let robot = Arc::new(Robot::aidin8()?);
     let steps = 20_000;
     let defaults = PhysicsParams::default();
+    // `--only standing|lying [STEPS]`: just that single-environment loop, no anchor (for `perf record`).
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if let Some(pos) = args.first().filter(|a| *a == "--only").map(|_| &args[1..]) {
+        let inverted = match pos.first().map(String::as_str) {
+            Some("standing") => false,
+            Some("lying") => true,
+            other => anyhow::bail!("--only takes standing or lying, got {other:?}"),
+        };
+        let n = match pos.get(1) {
+            Some(s) => s.parse().with_context(|| format!("bad step count {s:?}"))?,
+            None => 200_000,
+        };
+        let (us, h, allocs) = step_us(&robot, &defaults, inverted, n);
+        // On a shared machine the fastest of several short runs is the steadier figure to compare builds by.
+        let best = (0..10)
+            .map(|_| step_us(&robot, &defaults, inverted, 2000).0)
+            .fold(f64::INFINITY, f64::min);
+        println!(
+            "{us:.2} µs/step (best of 10 × 2000: {best:.2}), {allocs:.2} allocations/step (height {h:.3} m)"
+        );
+        return Ok(());
+    }
     let (mj_up, mj_inv) = match mujoco_anchor() {
         Ok(v) => v,
         Err(e) => {
@@ -111,8 +168,8 @@ fn main() -> Result<()> {
             (f64::NAN, f64::NAN)
         }
     };
-    let (up, h_up) = step_us(&robot, &defaults, false, steps);
-    let (inv, h_inv) = step_us(&robot, &defaults, true, steps);
+    let (up, h_up, a_up) = step_us(&robot, &defaults, false, steps);
+    let (inv, h_inv, a_inv) = step_us(&robot, &defaults, true, steps);
     println!(
         "one environment, dt = 1/400 s, {} solver iteration(s):",
         defaults.solver_iterations
@@ -125,6 +182,7 @@ fn main() -> Result<()> {
         "  lying:    {inv:7.2} µs/step   MuJoCo {mj_inv:6.2}   ratio {:.2}   (height {h_inv:.3} m)",
         inv / mj_inv
     );
+    println!("  heap allocations per step: {a_up:.2} standing, {a_inv:.2} lying");
 
     println!("levers (standing / lying µs per step, ratio to MuJoCo standing):");
     for (name, p) in [
@@ -150,6 +208,13 @@ fn main() -> Result<()> {
             },
         ),
         (
+            "prediction_distance=0.001",
+            PhysicsParams {
+                prediction_distance: 0.001,
+                ..defaults.clone()
+            },
+        ),
+        (
             "pgs_iterations=2",
             PhysicsParams {
                 pgs_iterations: 2,
@@ -157,8 +222,8 @@ fn main() -> Result<()> {
             },
         ),
     ] {
-        let (a, _) = step_us(&robot, &p, false, steps / 2);
-        let (b, _) = step_us(&robot, &p, true, steps / 2);
+        let (a, _, _) = step_us(&robot, &p, false, steps / 2);
+        let (b, _, _) = step_us(&robot, &p, true, steps / 2);
         println!(
             "  {name:42} {a:7.2} / {b:7.2}   ratio {:.2} / {:.2}",
             a / mj_up,
