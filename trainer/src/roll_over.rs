@@ -378,8 +378,8 @@ mod tests {
 
     #[test]
     fn more_random_drops_end_feet_down_than_with_the_sitting_tracker() {
-        // The first 40 of the evaluation's drops (uniformly random orientation, random joints): 26 against 18 when
-        // this was written — the bands that roll the body off its side and level it are where the gain is.
+        // The first 40 of the evaluation's drops (uniformly random orientation, random joints): 27 against 18 when
+        // this was written (26 against 18 on the sim before rapier patches 6–10) — the bands that roll the body off its side and level it are where the gain is.
         let robot = Arc::new(Robot::aidin8().unwrap());
         let cfg = crate::eval::EvalConfig {
             episodes: 40,
