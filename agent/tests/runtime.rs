@@ -274,7 +274,14 @@ fn sim_drop_detects_the_fall_and_auto_recovers_at_the_policy_rate() {
         auto_recover: true,
         ..Default::default()
     };
-    let (rt, h) = Runtime::spawn(sim_backend(), Some(("a".into(), tame_policy(4))), cfg).unwrap();
+    // Paced to the wall clock (≈ 2 s): on the free-running simulated clock a damped robot sags to the ground — a
+    // fall before the drop — whenever this thread is descheduled for a few milliseconds.
+    let paced = agent::robot::SimBackendConfig {
+        clock: agent::robot::Clock::Wall,
+        ..Default::default()
+    };
+    let backend = Box::new(agent::robot::SimBackend::new(robot(), paced).expect("valid config"));
+    let (rt, h) = Runtime::spawn(backend, Some(("a".into(), tame_policy(4))), cfg).unwrap();
     wait_for(&h, "settled", |s| s.tick > 40);
     assert!(!h.snapshot().fallen);
     let dropped = h.command(drop_on_back(), T).unwrap();
