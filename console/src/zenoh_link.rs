@@ -431,11 +431,19 @@ impl Inner {
         let mut order = match targets {
             DeployTargets::One(id) => vec![id.clone()],
             DeployTargets::All => {
-                let mut rx = self.alive.subscribe();
-                let _ =
-                    tokio::time::timeout(self.opts.timeout, rx.wait_for(|s| !s.is_empty())).await;
-                let ids: Vec<String> = rx.borrow().iter().cloned().collect();
-                ids
+                // The watch fills one token at a time (through a router the first may arrive alone), so its first
+                // non-empty state is not the fleet; a liveliness query collects every token alive now.
+                let mut ids: BTreeSet<String> = match self.client.robots().await {
+                    Ok(found) => found.iter().map(|id| id.to_string()).collect(),
+                    Err(_) => BTreeSet::new(),
+                };
+                if ids.is_empty() {
+                    let mut rx = self.alive.subscribe();
+                    let _ = tokio::time::timeout(self.opts.timeout, rx.wait_for(|s| !s.is_empty()))
+                        .await;
+                }
+                ids.extend(self.alive.borrow().iter().cloned());
+                ids.into_iter().collect()
             }
         };
         if let Some(c) = canary {
