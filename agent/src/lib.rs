@@ -11,6 +11,7 @@
 pub mod fake_link;
 pub mod lease;
 pub mod link;
+pub mod loopback;
 pub mod policy;
 pub mod protocol;
 pub mod replay;

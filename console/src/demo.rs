@@ -7,7 +7,6 @@
 //! process; with scouting off, nothing outside this process is found or disturbed.
 
 use std::io::Write;
-use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
@@ -141,11 +140,7 @@ pub struct DemoFleet {
 }
 
 fn free_endpoint() -> Result<String, DemoError> {
-    let port = TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map_err(DemoError::Port)?
-        .port();
-    Ok(format!("tcp/127.0.0.1:{port}"))
+    agent::loopback::free_endpoint().map_err(DemoError::Port)
 }
 
 impl DemoFleet {

@@ -2,7 +2,6 @@
 //! Node, on loopback TCP): command acks, refusals with their reason, liveliness and state, a verified log pull,
 //! and `console demo --headless` run as a function.
 
-use std::net::TcpListener;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
@@ -22,11 +21,7 @@ use console::source::{FleetLink, LinkError};
 use console::zenoh_link::{LinkOptions, ZenohLink};
 
 fn endpoint() -> String {
-    let port = TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port");
-    format!("tcp/127.0.0.1:{port}")
+    agent::loopback::free_endpoint().expect("a free port")
 }
 
 struct Agent {

@@ -3,7 +3,6 @@
 //! real runtime on the simulated robot with a zero-output policy, which cannot get up) and is rolled back while the
 //! rest get nothing, a hardware canary with no real recoveries, and signatures sent to a robot with trusted keys.
 
-use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, SystemTime};
@@ -83,11 +82,7 @@ fn zero_output(eval_success: Option<f64>) -> PolicyFile {
 }
 
 fn endpoint() -> String {
-    let port = TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port");
-    format!("tcp/127.0.0.1:{port}")
+    agent::loopback::free_endpoint().expect("a free port")
 }
 
 fn id(s: &str) -> RobotId {

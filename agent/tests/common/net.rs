@@ -1,7 +1,6 @@
 //! Network fixtures of the loopback, signed-deploy and security tests: the robot spec nodes check policies against,
 //! small valid policy files, free loopback endpoints, and the one way these tests start a node.
 
-use std::net::TcpListener;
 use std::sync::Arc;
 
 use agent::link::RobotLink;
@@ -37,10 +36,7 @@ pub fn policy_bytes(widths: &[usize], seed: u64) -> Vec<u8> {
 
 /// A free loopback endpoint: `tcp/127.0.0.1:<port>`, or with another link `scheme` (`tls`).
 pub fn endpoint(scheme: &str) -> String {
-    let port = TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port");
+    let port = agent::loopback::free_port().expect("a free port");
     format!("{scheme}/127.0.0.1:{port}")
 }
 
