@@ -34,6 +34,10 @@ pub struct Preset {
 pub struct WarmStart {
     pub beta: f32,
     pub iterations: u64,
+    /// β never falls below this, during the warm start or after it (0: the imitation ends at `iterations`). Keeps
+    /// PPO near a reference that is better than what PPO alone drifts to, as ARS keeps its student near π_base.
+    #[serde(default)]
+    pub beta_floor: f32,
     #[serde(default)]
     pub balance: crate::scripted::Balance,
     /// The angles of the roll-over reference, for tasks whose reference it is.
@@ -42,9 +46,14 @@ pub struct WarmStart {
 }
 
 impl WarmStart {
-    /// β for iteration `it` (0-based), `None` once the warm start is over.
+    /// β for iteration `it` (0-based), `None` once the warm start is over and no floor holds it.
     pub fn beta_at(&self, it: u64) -> Option<f32> {
-        (it < self.iterations).then(|| self.beta * (1.0 - it as f32 / self.iterations as f32))
+        let falling =
+            (it < self.iterations).then(|| self.beta * (1.0 - it as f32 / self.iterations as f32));
+        match falling {
+            Some(b) => Some(b.max(self.beta_floor)),
+            None => (self.beta_floor > 0.0).then_some(self.beta_floor),
+        }
     }
 }
 
@@ -99,6 +108,12 @@ impl Preset {
                     w.beta, w.iterations
                 )));
             }
+            if !(w.beta_floor.is_finite() && (0.0..=w.beta).contains(&w.beta_floor)) {
+                return Err(invalid(format!(
+                    "warm_start.beta_floor must be in 0..=beta ({}), got {}",
+                    w.beta, w.beta_floor
+                )));
+            }
             w.balance
                 .validate()
                 .map_err(|e| invalid(format!("warm_start.{e}")))?;
@@ -144,6 +159,23 @@ mod tests {
         assert!(Preset::parse(&format!("{base}beta = 0.0\niterations = 5"), "t").is_err());
         assert!(Preset::parse(&format!("{base}beta = 1.0\niterations = 0"), "t").is_err());
         assert!(Preset::parse(&format!("{base}beta = 1.0\niterations = 5"), "t").is_ok());
+        for bad in ["-0.1", "1.5", "nan"] {
+            let text = format!("{base}beta = 1.0\niterations = 5\nbeta_floor = {bad}");
+            let err = Preset::parse(&text, "t").unwrap_err().to_string();
+            assert!(err.contains("beta_floor"), "{err}");
+        }
+        let floored = Preset::parse(
+            &format!("{base}beta = 1.0\niterations = 4\nbeta_floor = 0.25"),
+            "t",
+        )
+        .unwrap()
+        .warm_start
+        .unwrap();
+        // Falls 1 → 0.25 (held there from iteration 3), and stays at the floor after the warm start.
+        assert_eq!(floored.beta_at(1), Some(0.75));
+        assert_eq!(floored.beta_at(3), Some(0.25));
+        assert_eq!(floored.beta_at(4), Some(0.25));
+        assert_eq!(floored.beta_at(10_000), Some(0.25));
         let lean = |b: &str| {
             Preset::parse(
                 &format!("{base}beta = 1.0\niterations = 5\nbalance = {b}"),
