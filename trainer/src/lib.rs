@@ -52,6 +52,7 @@ pub mod scripted;
 pub mod selector_env;
 pub mod storage;
 pub mod task;
+pub mod tilt_switch;
 pub mod train;
 pub mod update;
 pub mod vec_env;

@@ -12,6 +12,7 @@ use trainer::eval::{evaluate, EvalConfig};
 use trainer::policy_io::robot_spec;
 use trainer::roll_over::{RollOver, RollOverConfig};
 use trainer::scripted::{balance_tracker, limp, Balance};
+use trainer::tilt_switch::{TiltSwitch, TiltSwitchConfig};
 use trainer::train::{export, train, TrainArgs};
 
 #[derive(Parser)]
@@ -36,6 +37,9 @@ enum Scripted {
     Limp,
     /// The scripted self-right (`trainer::roll_over`), at its default angles.
     RollOver,
+    /// π_base with a hand rule for the selector (`trainer::tilt_switch`): `--selfright` while tilted, `--standup`
+    /// once nearly upright.
+    TiltSwitch,
 }
 
 #[derive(Subcommand)]
@@ -149,6 +153,22 @@ enum Command {
         /// left out keep their defaults).
         #[arg(long, requires = "scripted")]
         roll_over: Option<PathBuf>,
+        /// The self-right skill of `--scripted tilt-switch`.
+        #[arg(
+            long,
+            default_value = "policies/selfright.arspol",
+            requires = "scripted"
+        )]
+        selfright: PathBuf,
+        /// The stand-up skill of `--scripted tilt-switch`.
+        #[arg(long, default_value = "policies/standup.arspol", requires = "scripted")]
+        standup: PathBuf,
+        /// `--scripted tilt-switch` hands over to the stand-up skill below this tilt (degrees)…
+        #[arg(long, default_value_t = TiltSwitchConfig::default().enter_deg, requires = "scripted")]
+        enter_deg: f32,
+        /// … and back to the self-right skill above this one.
+        #[arg(long, default_value_t = TiltSwitchConfig::default().leave_deg, requires = "scripted")]
+        leave_deg: f32,
         #[arg(long, default_value_t = 200)]
         episodes: usize,
         #[arg(long, value_enum, default_value_t = Init::Drop)]
@@ -423,6 +443,10 @@ fn main() -> Result<()> {
             k_pitch,
             level,
             roll_over,
+            selfright,
+            standup,
+            enter_deg,
+            leave_deg,
             episodes,
             init,
             task,
@@ -488,6 +512,21 @@ fn main() -> Result<()> {
                     let r = RollOver::new(config, robot.sitting(), robot.standing())
                         .map_err(anyhow::Error::msg)?;
                     let report = evaluate(&r, robot, &cfg);
+                    return finish_eval(&report, json.as_deref());
+                }
+                (None, Some(Scripted::TiltSwitch)) => {
+                    let load = |path: &PathBuf| -> Result<_> {
+                        Ok(agent::policy::PolicyFile::load(path, &robot_spec(&robot))
+                            .with_context(|| format!("loading {}", path.display()))?
+                            .into_controller())
+                    };
+                    let config = TiltSwitchConfig {
+                        enter_deg,
+                        leave_deg,
+                    };
+                    let sw = TiltSwitch::new(load(&selfright)?, load(&standup)?, config)
+                        .map_err(|e| anyhow!("--enter-deg, --leave-deg: {e}"))?;
+                    let report = evaluate(&sw, robot, &cfg);
                     return finish_eval(&report, json.as_deref());
                 }
                 (None, None) => bail!("give --policy or --scripted"),
