@@ -432,7 +432,7 @@ impl Inner {
             DeployTargets::One(id) => vec![id.clone()],
             DeployTargets::All => {
                 // The watch fills one token at a time (through a router the first may arrive alone), so its first
-                // non-empty state is not the fleet; a liveliness query collects every token alive now.
+                // non-empty state is not the fleet; a liveliness query collects every token alive now (if it fails, the watch).
                 let mut ids: BTreeSet<String> = match self.client.robots().await {
                     Ok(found) => found.iter().map(|id| id.to_string()).collect(),
                     Err(_) => BTreeSet::new(),

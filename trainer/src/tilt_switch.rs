@@ -5,12 +5,13 @@
 
 use agent::policy::{Controller, Scratch};
 use serde::{Deserialize, Serialize};
+use sim::observation::layout;
 use sim::{ACTION_DIM, OBS_DIM};
 
 use crate::act::Act;
 
-/// Where projected gravity sits in the observation: upright is (0, 0, −1).
-const GRAVITY_Z: usize = 8;
+/// Projected gravity's z in the observation: −1 upright.
+const GRAVITY_Z: usize = layout::GRAVITY + 2;
 
 /// The two tilts of the rule (degrees from upright).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -131,7 +132,7 @@ mod tests {
     fn rolled(deg: f32) -> [f32; OBS_DIM] {
         let mut obs = [0.0; OBS_DIM];
         let r = deg.to_radians();
-        obs[GRAVITY_Z - 1] = r.sin();
+        obs[layout::GRAVITY + 1] = r.sin();
         obs[GRAVITY_Z] = -r.cos();
         obs
     }
