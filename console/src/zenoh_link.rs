@@ -431,17 +431,16 @@ impl Inner {
         let mut order = match targets {
             DeployTargets::One(id) => vec![id.clone()],
             DeployTargets::All => {
-                // The watch fills one token at a time (through a router the first may arrive alone), so its first
-                // non-empty state is not the fleet; a liveliness query collects every token alive now (if it fails, the watch).
-                let mut ids: BTreeSet<String> = match self.client.robots().await {
-                    Ok(found) => found.iter().map(|id| id.to_string()).collect(),
-                    Err(_) => BTreeSet::new(),
-                };
-                if ids.is_empty() {
-                    let mut rx = self.alive.subscribe();
-                    let _ = tokio::time::timeout(self.opts.timeout, rx.wait_for(|s| !s.is_empty()))
-                        .await;
-                }
+                // Neither the watch (it fills one token at a time) nor one liveliness query (a session that has
+                // just connected through a router may get a partial answer) is the fleet on its own: the settled
+                // answer of repeated queries, united with what the watch knows by then.
+                let mut ids: BTreeSet<String> = self
+                    .client
+                    .discover_robots(self.opts.timeout, &[])
+                    .await
+                    .iter()
+                    .map(|id| id.to_string())
+                    .collect();
                 ids.extend(self.alive.borrow().iter().cloned());
                 ids.into_iter().collect()
             }

@@ -175,7 +175,14 @@ fn drive_three_agents(topology: Topology) {
     let (code, out) = deploy_step(by_console, "all", &p1, Some("r2"));
     assert_eq!(code, 0, "{out}");
     let acked: Vec<&str> = out.lines().filter(|l| l.ends_with("\tack")).collect();
-    assert_eq!(acked.len(), 3, "{out}");
+    if acked.len() != 3 {
+        // Which robots a console saw right after: a robot gone from the network, or one the deploy missed.
+        let fleet = console.run(&["fleet"]).map(|r| r.describe());
+        panic!(
+            "deploy all acked {} of 3:\n{out}\nthe fleet right after: {fleet:?}",
+            acked.len()
+        );
+    }
     assert!(out.starts_with("r2\t"), "the canary goes first: {out}");
     policies_on(&console, "p1");
     let half = scratch.path().join("half.arspol");

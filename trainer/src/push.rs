@@ -227,27 +227,6 @@ pub fn policy_id(path: &Path, file: &PolicyFile) -> String {
     })
 }
 
-/// Robots alive now. With `wanted` robots: as soon as all of them are seen (or at `within`). Without: once two looks
-/// 500 ms apart agree on a non-empty set (so that robots still joining are not left out), or at `within`.
-async fn discover(client: &Client, within: Duration, wanted: &[RobotId]) -> Vec<RobotId> {
-    let deadline = tokio::time::Instant::now() + within;
-    let mut last: Vec<RobotId> = Vec::new();
-    loop {
-        let alive = client.robots().await.unwrap_or_default();
-        let done = if wanted.is_empty() {
-            !alive.is_empty() && alive == last
-        } else {
-            wanted.iter().all(|w| alive.contains(w))
-        };
-        if done || tokio::time::Instant::now() >= deadline {
-            return alive;
-        }
-        last = alive;
-        let pause = if wanted.is_empty() { 500 } else { 100 };
-        tokio::time::sleep(Duration::from_millis(pause)).await;
-    }
-}
-
 /// Gate, connect, roll out, report. Only errors before any robot is touched are `Err`; per-robot failures are in
 /// the report's outcomes.
 pub async fn push(args: &PushArgs) -> Result<PushReport, PushError> {
@@ -280,7 +259,7 @@ pub async fn push(args: &PushArgs) -> Result<PushReport, PushError> {
             .collect(),
         Targets::All => Vec::new(),
     };
-    let alive = discover(&client, args.discovery, &wanted).await;
+    let alive = client.discover_robots(args.discovery, &wanted).await;
     let targets = match &args.to {
         Targets::One(id) => vec![id.clone()],
         Targets::All if alive.is_empty() => return Err(PushError::NoRobots(args.discovery)),

@@ -156,6 +156,29 @@ impl Client {
         Ok(ids)
     }
 
+    /// Robots alive now, once the answer has settled. With `wanted` robots: as soon as all of them are seen (or at
+    /// `within`). Without: once two looks 500 ms apart agree on a non-empty set, or at `within` — a session that has
+    /// just connected (through a router above all) may see the fleet's tokens one at a time, and "every robot" must
+    /// not mean "the first to answer".
+    pub async fn discover_robots(&self, within: Duration, wanted: &[RobotId]) -> Vec<RobotId> {
+        let deadline = tokio::time::Instant::now() + within;
+        let mut last: Vec<RobotId> = Vec::new();
+        loop {
+            let alive = self.robots().await.unwrap_or_default();
+            let done = if wanted.is_empty() {
+                !alive.is_empty() && alive == last
+            } else {
+                wanted.iter().all(|w| alive.contains(w))
+            };
+            if done || tokio::time::Instant::now() >= deadline {
+                return alive;
+            }
+            last = alive;
+            let pause = if wanted.is_empty() { 500 } else { 100 };
+            tokio::time::sleep(Duration::from_millis(pause)).await;
+        }
+    }
+
     /// Robots appearing and disappearing from now on, starting with those alive now.
     pub async fn watch_robots(&self) -> Result<RobotWatch, ClientError> {
         let sub = self
