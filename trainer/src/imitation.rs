@@ -2,6 +2,7 @@
 //! visits (DAgger: the teacher labels every state of the learner's rollout; its own actions never reach the env).
 
 use crate::act::Act;
+use crate::distribution::{ActionDist, ActionDistribution};
 use burn::tensor::Tensor;
 
 /// Labels states with the action a teacher would take.
@@ -12,18 +13,18 @@ pub trait Teacher: Send {
 }
 
 /// A policy as a teacher: one in the agent's runtime (a single network or π_base's selector + skills), or a
-/// scripted reference.
+/// scripted reference. Every environment has its own scratch, so a teacher with memory (the tilt switch's
+/// hysteresis) remembers each environment's past, not a mix of all of them.
 pub struct PolicyTeacher<A: Act> {
     controller: A,
-    scratch: A::Scratch,
+    scratch: Vec<A::Scratch>,
 }
 
 impl<A: Act> PolicyTeacher<A> {
     pub fn new(controller: A) -> Self {
-        let scratch = controller.scratch();
         Self {
             controller,
-            scratch,
+            scratch: Vec::new(),
         }
     }
 }
@@ -34,9 +35,14 @@ impl<A: Act + Send> Teacher for PolicyTeacher<A> {
     /// would dominate the squared loss with a difference the robot never feels.
     fn label(&mut self, raw_obs: &[f32], out: &mut [f32]) {
         let clip = sim::action::ACTION_CLIP;
-        for (o, a) in raw_obs
+        let n = raw_obs.len() / sim::OBS_DIM;
+        while self.scratch.len() < n {
+            self.scratch.push(self.controller.scratch());
+        }
+        for ((o, a), scratch) in raw_obs
             .chunks_exact(sim::OBS_DIM)
             .zip(out.chunks_exact_mut(sim::ACTION_DIM))
+            .zip(self.scratch.iter_mut())
         {
             let (Ok(o), Ok(a)) = (
                 <&[f32; sim::OBS_DIM]>::try_from(o),
@@ -44,7 +50,7 @@ impl<A: Act + Send> Teacher for PolicyTeacher<A> {
             ) else {
                 continue; // chunks_exact yields only full chunks
             };
-            self.controller.act(o, &mut self.scratch, &mut *a);
+            self.controller.act(o, scratch, &mut *a);
             for v in a.iter_mut() {
                 *v = if v.is_finite() {
                     v.clamp(-clip, clip)
@@ -66,6 +72,17 @@ pub struct Imitation {
 /// teacher's, shape `[1]`.
 pub fn imitation_loss(mean: Tensor<2>, teacher: Tensor<2>) -> Tensor<1> {
     (mean - teacher).square().sum_dim(1).mean()
+}
+
+/// The imitation term for `dist`: the squared distance of mean actions for a Gaussian (eq. 9); for a categorical
+/// policy, whose "mean" is not an action, the cross-entropy −log π(a* | s) of the teacher's choice. Shape `[1]`.
+pub fn imitation_term(dist: &ActionDist, params: Tensor<2>, teacher: Tensor<2>) -> Tensor<1> {
+    match dist {
+        ActionDist::Gaussian(_) => {
+            imitation_loss(params.narrow(1, 0, dist.action_width()), teacher)
+        }
+        ActionDist::Categorical(_) => dist.log_prob(params, teacher).mean().neg(),
+    }
 }
 
 #[cfg(test)]
@@ -107,5 +124,37 @@ mod tests {
             .and_then(|g| g.into_data().try_into_vec::<f32>().ok())
             .unwrap();
         assert_eq!(g, vec![1.0, 0.0, 0.0, 2.0]);
+    }
+
+    #[test]
+    fn categorical_term_is_the_cross_entropy_of_the_teachers_choice_and_raises_it() {
+        let dev = Device::flex().autodiff();
+        let dist = ActionDist::new(crate::DistributionKind::Categorical { choices: 2 }, 1).unwrap();
+        // Logits (0, ln 3): p = (1/4, 3/4). The teacher picks 1 in row one and 0 in row two.
+        let logits = Tensor::<2>::from_data(
+            TensorData::new(vec![0.0f32, 3f32.ln(), 0.0, 3f32.ln()], [2, 2]),
+            &dev,
+        )
+        .require_grad();
+        let params = dist.params(logits.clone(), None);
+        let teacher = Tensor::<2>::from_data(TensorData::new(vec![1.0f32, 0.0], [2, 1]), &dev);
+        let loss = imitation_term(&dist, params, teacher);
+        let want = -(0.75f32.ln() + 0.25f32.ln()) / 2.0;
+        assert!((loss.clone().into_scalar::<f32>() - want).abs() < 1e-5);
+        // d/dlogit = (p − onehot)/B: a descent step raises the logit of the teacher's choice in each row.
+        let g = logits
+            .grad(&loss.backward())
+            .and_then(|g| g.into_data().try_into_vec::<f32>().ok())
+            .unwrap();
+        let want = [0.125, -0.125, -0.375, 0.375];
+        assert!(
+            g.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-5),
+            "{g:?}"
+        );
+        // Zero only in the limit; with the choice certain the loss is ~0.
+        let sure = Tensor::<2>::from_data(TensorData::new(vec![-30.0f32, 30.0], [1, 2]), &dev);
+        let one = Tensor::<2>::from_data(TensorData::new(vec![1.0f32], [1, 1]), &dev);
+        let l = imitation_term(&dist, dist.params(sure, None), one).into_scalar::<f32>();
+        assert!(l.abs() < 1e-6, "{l}");
     }
 }

@@ -37,6 +37,10 @@ pub struct PipelineSizes {
     pub seeds: Vec<u64>,
     /// Evaluation episodes at the end of each stage.
     pub eval_episodes: usize,
+    /// The selector's warm start: β·cross-entropy of the tilt rule's choice (`tilt_switch::TiltChoiceTeacher`) on
+    /// the selector's own states. None: PPO alone, as the paper trains it.
+    #[serde(default)]
+    pub selector_warm_start: Option<crate::preset::WarmStart>,
 }
 
 impl PipelineSizes {
@@ -55,6 +59,9 @@ impl PipelineSizes {
         seen.dedup();
         if seen.len() != self.seeds.len() {
             return Err(format!("pipeline.seeds repeats a seed: {:?}", self.seeds));
+        }
+        if let Some(w) = &self.selector_warm_start {
+            w.validate("pipeline.selector_warm_start")?;
         }
         Ok(())
     }
@@ -263,7 +270,7 @@ fn build_stage(
     let task = match &planned.kind {
         StageKind::Skill { task } => TaskConfig::resolve(task)?,
         StageKind::Selector => {
-            preset.warm_start = None;
+            preset.warm_start = sizes.selector_warm_start.clone();
             preset.ppo.distribution = DistributionKind::Categorical {
                 choices: SKILLS.len(),
             };
@@ -333,6 +340,7 @@ mod tests {
             student_iterations: 4,
             seeds: vec![1, 2, 3],
             eval_episodes: 1,
+            selector_warm_start: None,
         }
     }
 
@@ -365,5 +373,16 @@ mod tests {
         let mut s = sizes();
         s.student_iterations = 0;
         assert!(s.validate().is_err());
+        let mut s = sizes();
+        s.selector_warm_start = Some(crate::preset::WarmStart {
+            beta: 0.5,
+            iterations: 10,
+            beta_floor: 0.6,
+            balance: Default::default(),
+            roll_over: Default::default(),
+            tilt_switch: Default::default(),
+        });
+        let e = s.validate().unwrap_err();
+        assert!(e.contains("pipeline.selector_warm_start.beta_floor"), "{e}");
     }
 }

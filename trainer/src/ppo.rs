@@ -144,16 +144,13 @@ impl Ppo {
         self.lr
     }
 
-    /// Adds β·‖π_teacher(s) − π(s)‖² to the loss from the next rollout on (Gaussian policies only: the term
-    /// compares mean actions).
+    /// Adds β·‖π_teacher(s) − π(s)‖² (a categorical policy: β times the cross-entropy of the teacher's choice) to
+    /// the loss from the next rollout on.
     pub fn set_teacher(
         &mut self,
         teacher: Box<dyn crate::imitation::Teacher>,
         beta: f32,
     ) -> Result<(), PpoError> {
-        if !self.dist.has_log_std() {
-            return Err(PpoError::Imitation("needs a Gaussian policy".into()));
-        }
         if !(beta.is_finite() && beta >= 0.0) {
             return Err(PpoError::Imitation(format!(
                 "beta must be >= 0, got {beta}"

@@ -43,9 +43,37 @@ pub struct WarmStart {
     /// The angles of the roll-over reference, for tasks whose reference it is.
     #[serde(default)]
     pub roll_over: crate::roll_over::RollOverConfig,
+    /// The thresholds of the tilt rule, for the selector whose reference it is.
+    #[serde(default)]
+    pub tilt_switch: crate::tilt_switch::TiltSwitchConfig,
 }
 
 impl WarmStart {
+    /// Checks every number; errors name the field under `table` (`warm_start`, `pipeline.selector_warm_start`).
+    pub fn validate(&self, table: &str) -> Result<(), String> {
+        if !(self.beta.is_finite() && self.beta > 0.0 && self.iterations > 0) {
+            return Err(format!(
+                "{table} needs beta > 0 and iterations >= 1, got {} and {}",
+                self.beta, self.iterations
+            ));
+        }
+        if !(self.beta_floor.is_finite() && (0.0..=self.beta).contains(&self.beta_floor)) {
+            return Err(format!(
+                "{table}.beta_floor must be in 0..=beta ({}), got {}",
+                self.beta, self.beta_floor
+            ));
+        }
+        self.balance
+            .validate()
+            .map_err(|e| format!("{table}.{e}"))?;
+        self.roll_over
+            .validate()
+            .map_err(|e| format!("{table}.roll_over: {e}"))?;
+        self.tilt_switch
+            .validate()
+            .map_err(|e| format!("{table}.tilt_switch: {e}"))
+    }
+
     /// β for iteration `it` (0-based), `None` once the warm start is over and no floor holds it.
     pub fn beta_at(&self, it: u64) -> Option<f32> {
         let falling =
@@ -102,24 +130,7 @@ impl Preset {
             )));
         }
         if let Some(w) = &p.warm_start {
-            if !(w.beta.is_finite() && w.beta > 0.0 && w.iterations > 0) {
-                return Err(invalid(format!(
-                    "warm_start needs beta > 0 and iterations >= 1, got {} and {}",
-                    w.beta, w.iterations
-                )));
-            }
-            if !(w.beta_floor.is_finite() && (0.0..=w.beta).contains(&w.beta_floor)) {
-                return Err(invalid(format!(
-                    "warm_start.beta_floor must be in 0..=beta ({}), got {}",
-                    w.beta, w.beta_floor
-                )));
-            }
-            w.balance
-                .validate()
-                .map_err(|e| invalid(format!("warm_start.{e}")))?;
-            w.roll_over
-                .validate()
-                .map_err(|e| invalid(format!("warm_start.roll_over: {e}")))?;
+            w.validate("warm_start").map_err(invalid)?;
         }
         if let Some(sizes) = &p.pipeline {
             sizes.validate().map_err(invalid)?;

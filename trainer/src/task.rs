@@ -22,6 +22,8 @@ pub enum Reference {
     Tracker,
     /// Roll over the low side, then sit (`roll_over::RollOver`): the self-right skill's.
     RollOver,
+    /// The selector's: which skill the tilt rule picks (`tilt_switch::TiltChoiceTeacher`).
+    TiltSwitch,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -9,6 +9,8 @@ use sim::observation::layout;
 use sim::{ACTION_DIM, OBS_DIM};
 
 use crate::act::Act;
+use crate::imitation::Teacher;
+use crate::selector_env::SKILLS;
 
 /// Projected gravity's z in the observation: −1 upright.
 const GRAVITY_Z: usize = layout::GRAVITY + 2;
@@ -56,8 +58,7 @@ impl TiltSwitchConfig {
 pub struct TiltSwitch {
     selfright: Controller,
     standup: Controller,
-    cos_enter: f32,
-    cos_leave: f32,
+    rule: TiltRule,
 }
 
 /// Per-episode memory: each skill's scratch and which one acts.
@@ -73,23 +74,16 @@ impl TiltSwitch {
         standup: Controller,
         config: TiltSwitchConfig,
     ) -> Result<Self, String> {
-        config.validate()?;
         Ok(Self {
             selfright,
             standup,
-            cos_enter: config.enter_deg.to_radians().cos(),
-            cos_leave: config.leave_deg.to_radians().cos(),
+            rule: TiltRule::new(config)?,
         })
     }
 
     /// Whether the stand-up skill acts for this observation, given whether it acted last step.
     pub fn stand_up(&self, obs: &[f32; OBS_DIM], was_standing_up: bool) -> bool {
-        let up = -obs[GRAVITY_Z];
-        if was_standing_up {
-            up >= self.cos_leave
-        } else {
-            up >= self.cos_enter
-        }
+        self.rule.stand_up(obs, was_standing_up)
     }
 }
 
@@ -112,6 +106,70 @@ impl Act for TiltSwitch {
             self.selfright.act(obs, &mut s.selfright, out);
         }
     }
+}
+
+/// The rule's choice as a label for the learnt selector (its warm start): for every environment the index into
+/// [`SKILLS`] that the rule picks, with the hysteresis kept per environment. An environment's memory carries over a
+/// reset (the teacher does not see them); a fresh drop is tilted or in the air, where the rule soon picks self-right
+/// again.
+pub struct TiltChoiceTeacher {
+    rule: TiltRule,
+    standing_up: Vec<bool>,
+}
+
+/// The two thresholds as cosines of the tilt.
+#[derive(Clone, Copy, Debug)]
+struct TiltRule {
+    cos_enter: f32,
+    cos_leave: f32,
+}
+
+impl TiltRule {
+    fn new(config: TiltSwitchConfig) -> Result<Self, String> {
+        config.validate()?;
+        Ok(Self {
+            cos_enter: config.enter_deg.to_radians().cos(),
+            cos_leave: config.leave_deg.to_radians().cos(),
+        })
+    }
+
+    fn stand_up(&self, obs: &[f32], was_standing_up: bool) -> bool {
+        let up = -obs[GRAVITY_Z];
+        if was_standing_up {
+            up >= self.cos_leave
+        } else {
+            up >= self.cos_enter
+        }
+    }
+}
+
+impl TiltChoiceTeacher {
+    pub fn new(config: TiltSwitchConfig) -> Result<Self, String> {
+        Ok(Self {
+            rule: TiltRule::new(config)?,
+            standing_up: Vec::new(),
+        })
+    }
+}
+
+impl Teacher for TiltChoiceTeacher {
+    fn label(&mut self, raw_obs: &[f32], out: &mut [f32]) {
+        let n = raw_obs.len() / OBS_DIM;
+        self.standing_up.resize(n, false);
+        let (selfright, standup) = (skill_index("selfright"), skill_index("standup"));
+        for ((obs, was), choice) in raw_obs
+            .chunks_exact(OBS_DIM)
+            .zip(self.standing_up.iter_mut())
+            .zip(out.iter_mut())
+        {
+            *was = self.rule.stand_up(obs, *was);
+            *choice = if *was { standup } else { selfright };
+        }
+    }
+}
+
+fn skill_index(name: &str) -> f32 {
+    SKILLS.iter().position(|s| *s == name).unwrap_or(0) as f32
 }
 
 #[cfg(test)]
@@ -175,6 +233,48 @@ mod tests {
         // A fresh episode starts in self-right.
         let mut fresh = sw.scratch();
         assert_eq!(acting(&sw, &mut fresh, 30.0), 1.0);
+    }
+
+    #[test]
+    fn the_choice_teacher_labels_each_environment_with_its_own_hysteresis() {
+        let mut t = TiltChoiceTeacher::new(TiltSwitchConfig::default()).unwrap();
+        let (sr, su) = (skill_index("selfright"), skill_index("standup"));
+        assert_ne!(sr, su);
+        let mut label = |degs: [f32; 2]| {
+            let obs: Vec<f32> = degs.iter().flat_map(|d| rolled(*d)).collect();
+            let mut out = [9.0; 2];
+            t.label(&obs, &mut out);
+            out
+        };
+        // Env 0 comes upright, then rocks to 30°: it keeps standing up; env 1 only ever reaches 30°: self-right.
+        assert_eq!(label([170.0, 90.0]), [sr, sr]);
+        assert_eq!(label([10.0, 30.0]), [su, sr]);
+        assert_eq!(label([30.0, 30.0]), [su, sr]);
+        assert_eq!(label([60.0, 10.0]), [sr, su]);
+    }
+
+    #[test]
+    fn as_a_policy_teacher_the_switch_keeps_each_environments_hysteresis() {
+        let mut t = crate::imitation::PolicyTeacher::new(switch());
+        let alone = |posture: f32| {
+            let mut a = [0.0; ACTION_DIM];
+            let c = skill(posture);
+            c.act(&rolled(30.0), &mut c.scratch(), &mut a);
+            a.map(|v| v.clamp(-sim::action::ACTION_CLIP, sim::action::ACTION_CLIP))
+        };
+        let (sr, su) = (alone(1.0), alone(2.0));
+        assert_ne!(sr, su);
+        let mut label = |degs: [f32; 2]| {
+            let obs: Vec<f32> = degs.iter().flat_map(|d| rolled(*d)).collect();
+            let mut out = vec![0.0; 2 * ACTION_DIM];
+            t.label(&obs, &mut out);
+            out
+        };
+        label([10.0, 30.0]);
+        // At 30° env 0 (upright a step ago) still stands up, env 1 (never upright) self-rights.
+        let got = label([30.0, 30.0]);
+        assert_eq!(got[..ACTION_DIM], su, "env 0");
+        assert_eq!(got[ACTION_DIM..], sr, "env 1");
     }
 
     #[test]

@@ -250,6 +250,16 @@ pub fn run_stage(
         Some(skills) => Box::new(SelectorEnv::new(robot_env, skills.clone())?),
         None => Box::new(robot_env),
     };
+    // The tilt rule labels a choice of skill, every other reference joint actions: each fits one kind of stage only.
+    if preset.warm_start.is_some()
+        && (task.reference == Reference::TiltSwitch) != args.skills.is_some()
+    {
+        return Err(TrainError::Config(format!(
+            "task {}: a warm start from the tilt rule needs a selector stage over skills, and a selector stage needs it \
+             (reference = \"tilt-switch\")",
+            task.name
+        )));
+    }
     // The teacher is not part of the checkpoint: a resumed stage gets it again here.
     if let Some((teacher, beta)) = &args.teacher {
         ppo.set_teacher(Box::new(PolicyTeacher::new(teacher.clone())), *beta)?;
@@ -398,5 +408,9 @@ fn warm_start_teacher(
             RollOver::new(w.roll_over, robot.sitting(), robot.standing())
                 .map_err(TrainError::Config)?,
         )),
+        Reference::TiltSwitch => Box::new(
+            crate::tilt_switch::TiltChoiceTeacher::new(w.tilt_switch)
+                .map_err(TrainError::Config)?,
+        ),
     })
 }

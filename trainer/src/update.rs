@@ -13,7 +13,7 @@ use rand::seq::SliceRandom;
 use crate::config::LrSchedule;
 use crate::distribution::ActionDistribution;
 use crate::grad_clip::clip_global_norm;
-use crate::imitation::imitation_loss;
+use crate::imitation::imitation_term;
 use crate::loss::{clipped_surrogate, value_loss};
 use crate::ppo::{Ppo, PpoError};
 use crate::storage::Minibatch;
@@ -144,7 +144,7 @@ impl Ppo {
         let imitation = match &self.imitation {
             Some(im) => {
                 let teacher = self.tensor2(b.teacher_actions.clone(), s, aw, &d);
-                let l = imitation_loss(params.narrow(1, 0, aw), teacher);
+                let l = imitation_term(&self.dist, params.clone(), teacher);
                 loss = loss + l.clone().mul_scalar(im.beta);
                 l.detach()
             }

@@ -107,6 +107,12 @@ fn the_pipeline_runs_every_stage_skips_finished_ones_and_resumes_a_stopped_one()
         let l = imitation_losses(&out.join(name));
         assert!(!l.is_empty() && l.iter().all(|v| *v > 0.0), "{name}: {l:?}");
     }
+    // The selector imitates the tilt rule's choice for its warm start (one iteration in `tiny`), then PPO alone.
+    let sel = imitation_losses(&out.join("selector"));
+    assert!(
+        sel.len() == 2 && sel[0] > 0.0 && sel[1] == 0.0,
+        "selector: {sel:?}"
+    );
     for name in ["singlenet-s1", "ablation-noimit"] {
         let l = imitation_losses(&out.join(name));
         assert!(l.iter().all(|v| *v == 0.0), "{name}: {l:?}");

@@ -53,3 +53,23 @@ fn train_resume_export_and_evaluate() {
     assert_eq!(s.iterations, 4);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn a_tilt_rule_warm_start_outside_a_selector_stage_is_refused() {
+    let out = std::env::temp_dir().join(format!("ars-train-tilt-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    std::fs::create_dir_all(&out).unwrap();
+    // `trainer train --task selector` has no skills to choose between, so the rule's labels would fit nothing.
+    let preset = out.join("preset.toml");
+    let tiny = include_str!("../presets/tiny.toml");
+    std::fs::write(&preset, format!("{tiny}\n[warm_start]\nbeta = 1.0\niterations = 1\n")).unwrap();
+    let mut a = args(&out.join("run"), false, 1);
+    a.task = "selector".into();
+    a.preset = preset.display().to_string();
+    let stop = AtomicBool::new(false);
+    match train(&a, &stop, |_| {}) {
+        Err(TrainError::Config(why)) => assert!(why.contains("tilt rule"), "{why}"),
+        other => panic!("expected a config error, got {other:?}"),
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
