@@ -11,7 +11,7 @@ use crate::preset::Preset;
 use crate::selector_env::SKILLS;
 use crate::task::TaskConfig;
 use crate::train::{run_stage, Progress, Stage, TrainError, TrainSummary};
-use agent::policy::{Controller, PolicyFile};
+use agent::policy::Controller;
 use serde::{Deserialize, Serialize};
 use sim::Robot;
 use std::path::{Path, PathBuf};
@@ -176,8 +176,7 @@ pub fn stage_policy(out: &Path, stage: &str) -> PathBuf {
 }
 
 fn load_controller(path: &Path, robot: &Robot) -> Result<Controller, TrainError> {
-    let file = PolicyFile::load(path, &crate::policy_io::robot_spec(robot))?;
-    Ok(file.into_controller())
+    Ok(crate::policy_io::load_controller(path, robot)?)
 }
 
 fn read_summary(dir: &Path) -> Option<TrainSummary> {
@@ -381,6 +380,7 @@ mod tests {
             balance: Default::default(),
             roll_over: Default::default(),
             tilt_switch: Default::default(),
+            policy: None,
         });
         let e = s.validate().unwrap_err();
         assert!(e.contains("pipeline.selector_warm_start.beta_floor"), "{e}");

@@ -16,6 +16,11 @@ pub fn robot_spec(robot: &Robot) -> RobotSpec {
     }
 }
 
+/// The controller in a policy file, checked against `robot` as the agent checks it.
+pub fn load_controller(path: &std::path::Path, robot: &Robot) -> Result<Controller, PolicyError> {
+    Ok(PolicyFile::load(path, &robot_spec(robot))?.into_controller())
+}
+
 /// The agent's MLP for an exported actor (only ELU is supported on the robot).
 pub fn to_mlp(name: &str, e: &ExportedMlp) -> Result<Mlp, PolicyError> {
     let normaliser = (!e.obs_mean.is_empty()).then(|| Normaliser {

@@ -46,6 +46,10 @@ pub struct WarmStart {
     /// The thresholds of the tilt rule, for the selector whose reference it is.
     #[serde(default)]
     pub tilt_switch: crate::tilt_switch::TiltSwitchConfig,
+    /// Imitate this policy file (the agent's format; relative to the working directory) instead of the task's
+    /// scripted reference — e.g. π_base, whose hand-over rights the falls a skill alone cannot.
+    #[serde(default)]
+    pub policy: Option<std::path::PathBuf>,
 }
 
 impl WarmStart {
@@ -71,7 +75,11 @@ impl WarmStart {
             .map_err(|e| format!("{table}.roll_over: {e}"))?;
         self.tilt_switch
             .validate()
-            .map_err(|e| format!("{table}.tilt_switch: {e}"))
+            .map_err(|e| format!("{table}.tilt_switch: {e}"))?;
+        match &self.policy {
+            Some(p) if p.as_os_str().is_empty() => Err(format!("{table}.policy is empty")),
+            _ => Ok(()),
+        }
     }
 
     /// β for iteration `it` (0-based), `None` once the warm start is over and no floor holds it.

@@ -10,7 +10,7 @@
 use crate::animation::{record, Start, Trace};
 use crate::eval::{evaluate, EvalConfig, EvalReport, KickTest};
 use crate::pipeline::stage_policy;
-use agent::policy::{Controller, PolicyFile};
+use agent::policy::Controller;
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 use sim::{InitKind, Robot, TerrainConfig, NUM_LEGS, OBS_DIM};
@@ -85,7 +85,7 @@ fn load(out: &Path, stage: &str, robot: &Robot) -> Result<Controller, ReportErro
     if !path.exists() {
         return Err(ReportError::Missing(path));
     }
-    Ok(PolicyFile::load(&path, &crate::policy_io::robot_spec(robot))?.into_controller())
+    Ok(crate::policy_io::load_controller(&path, robot)?)
 }
 
 /// Seeds of a family: the `<family>-s<seed>` stage directories, in order.

@@ -251,12 +251,17 @@ pub fn run_stage(
         None => Box::new(robot_env),
     };
     // The tilt rule labels a choice of skill, every other reference joint actions: each fits one kind of stage only.
-    if preset.warm_start.is_some()
-        && (task.reference == Reference::TiltSwitch) != args.skills.is_some()
+    let labels_choices = |w: &crate::preset::WarmStart| {
+        task.reference == Reference::TiltSwitch && w.policy.is_none()
+    };
+    if preset
+        .warm_start
+        .as_ref()
+        .is_some_and(|w| labels_choices(w) != args.skills.is_some())
     {
         return Err(TrainError::Config(format!(
             "task {}: a warm start from the tilt rule needs a selector stage over skills, and a selector stage needs it \
-             (reference = \"tilt-switch\")",
+             (reference = \"tilt-switch\", no warm_start.policy)",
             task.name
         )));
     }
@@ -397,6 +402,12 @@ fn warm_start_teacher(
     robot: &Robot,
     w: &crate::preset::WarmStart,
 ) -> Result<Box<dyn crate::imitation::Teacher>, TrainError> {
+    if let Some(path) = &w.policy {
+        let teacher = crate::policy_io::load_controller(path, robot).map_err(|e| {
+            TrainError::Config(format!("warm_start.policy {}: {e}", path.display()))
+        })?;
+        return Ok(Box::new(PolicyTeacher::new(teacher)));
+    }
     Ok(match task.reference {
         Reference::Tracker => Box::new(PolicyTeacher::new(balance_tracker(
             "warm-start",

@@ -62,13 +62,67 @@ fn a_tilt_rule_warm_start_outside_a_selector_stage_is_refused() {
     // `trainer train --task selector` has no skills to choose between, so the rule's labels would fit nothing.
     let preset = out.join("preset.toml");
     let tiny = include_str!("../presets/tiny.toml");
-    std::fs::write(&preset, format!("{tiny}\n[warm_start]\nbeta = 1.0\niterations = 1\n")).unwrap();
+    std::fs::write(
+        &preset,
+        format!("{tiny}\n[warm_start]\nbeta = 1.0\niterations = 1\n"),
+    )
+    .unwrap();
     let mut a = args(&out.join("run"), false, 1);
     a.task = "selector".into();
     a.preset = preset.display().to_string();
     let stop = AtomicBool::new(false);
     match train(&a, &stop, |_| {}) {
         Err(TrainError::Config(why)) => assert!(why.contains("tilt rule"), "{why}"),
+        other => panic!("expected a config error, got {other:?}"),
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn a_warm_start_imitates_a_policy_file_and_a_missing_one_is_named() {
+    let out = std::env::temp_dir().join(format!("ars-train-wsp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    std::fs::create_dir_all(&out).unwrap();
+    let stop = AtomicBool::new(false);
+    // A teacher: the policy a first tiny run exports.
+    train(&args(&out.join("teacher"), false, 1), &stop, |_| {}).unwrap();
+    let teacher = out.join("teacher").join("policy.arspol");
+    let tiny = include_str!("../presets/tiny.toml");
+    let preset_with = |file: &std::path::Path| {
+        let p = out.join("preset.toml");
+        let line = format!("policy = {:?}", file.display().to_string());
+        std::fs::write(
+            &p,
+            format!("{tiny}\n[warm_start]\nbeta = 1.0\niterations = 2\n{line}\n"),
+        )
+        .unwrap();
+        p.display().to_string()
+    };
+
+    let mut a = args(&out.join("student"), false, 2);
+    a.preset = preset_with(&teacher);
+    train(&a, &stop, |_| {}).unwrap();
+    let losses: Vec<f64> = std::fs::read_to_string(out.join("student").join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["imitation_loss"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    assert!(
+        losses.len() == 2 && losses.iter().all(|l| *l > 0.0),
+        "{losses:?}"
+    );
+
+    let mut a = args(&out.join("orphan"), false, 1);
+    a.preset = preset_with(&out.join("nope.arspol"));
+    match train(&a, &stop, |_| {}) {
+        Err(TrainError::Config(why)) => assert!(
+            why.contains("warm_start.policy") && why.contains("nope.arspol"),
+            "{why}"
+        ),
         other => panic!("expected a config error, got {other:?}"),
     }
     let _ = std::fs::remove_dir_all(&out);

@@ -515,10 +515,9 @@ fn main() -> Result<()> {
                     return finish_eval(&report, json.as_deref());
                 }
                 (None, Some(Scripted::TiltSwitch)) => {
-                    let load = |path: &PathBuf| -> Result<_> {
-                        Ok(agent::policy::PolicyFile::load(path, &robot_spec(&robot))
-                            .with_context(|| format!("loading {}", path.display()))?
-                            .into_controller())
+                    let load = |path: &PathBuf| {
+                        trainer::policy_io::load_controller(path, &robot)
+                            .with_context(|| format!("loading {}", path.display()))
                     };
                     let config = TiltSwitchConfig {
                         enter_deg,
