@@ -130,8 +130,19 @@ fn console_deploy_sends_the_signature_and_unsigned_policies_are_refused() {
     drop(fleet);
 }
 
-/// Without `--policy` an agent runs the shipped default (`policies/standup.arspol`, unsigned); with `--trusted-keys`
-/// it skips that default instead of refusing to start, runs no policy, and takes a signed deploy.
+/// The id of the policy an agent runs without `--policy`: the stem of the first shipped file that is there.
+fn shipped_default() -> String {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    agent::policy::SHIPPED_POLICIES
+        .iter()
+        .map(|p| root.join(p))
+        .find(|p| p.exists())
+        .and_then(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .expect("a shipped policy under policies/")
+}
+
+/// Without `--policy` an agent runs the shipped default (`policies/ars.arspol`, unsigned); with `--trusted-keys` it
+/// skips that default instead of refusing to start, runs no policy, and takes a signed deploy.
 #[test]
 fn with_trusted_keys_the_unsigned_shipped_default_is_skipped() {
     let scratch = tempfile::tempdir().expect("tempdir");
@@ -140,7 +151,7 @@ fn with_trusted_keys_the_unsigned_shipped_default_is_skipped() {
     let p1 = signed_policy(dir, &ops, "p1", 2);
 
     let open = Fleet::start(Topology::Peers, &[AgentSpec::fake("r1")]).expect("agent starts");
-    runs(&open.console().expect("console binary"), "standup");
+    runs(&open.console().expect("console binary"), &shipped_default());
     drop(open);
 
     let spec = AgentSpec::fake("r1").with_trusted_keys(&keys);
