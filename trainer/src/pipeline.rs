@@ -41,6 +41,10 @@ pub struct PipelineSizes {
     /// the selector's own states. None: PPO alone, as the paper trains it.
     #[serde(default)]
     pub selector_warm_start: Option<crate::preset::WarmStart>,
+    /// A fixed learning rate for every student (ARS, ImitationNet, SingleNet, the ablations) instead of the preset's
+    /// KL-adaptive one. None: the preset's schedule, as the paper trains them.
+    #[serde(default)]
+    pub student_learning_rate: Option<f64>,
 }
 
 impl PipelineSizes {
@@ -62,6 +66,13 @@ impl PipelineSizes {
         }
         if let Some(w) = &self.selector_warm_start {
             w.validate("pipeline.selector_warm_start")?;
+        }
+        if let Some(lr) = self.student_learning_rate {
+            if !(lr.is_finite() && lr > 0.0 && lr <= 1.0) {
+                return Err(format!(
+                    "pipeline.student_learning_rate must be in (0, 1], got {lr}"
+                ));
+            }
         }
         Ok(())
     }
@@ -313,6 +324,11 @@ fn build_stage(
             task
         }
     };
+    let student = !matches!(planned.kind, StageKind::Skill { .. } | StageKind::Selector);
+    if let (true, Some(lr)) = (student, sizes.student_learning_rate) {
+        preset.ppo.learning_rate = lr;
+        preset.ppo.lr_schedule = LrSchedule::Fixed;
+    }
     Ok(Stage {
         task,
         preset,
@@ -340,7 +356,30 @@ mod tests {
             seeds: vec![1, 2, 3],
             eval_episodes: 1,
             selector_warm_start: None,
+            student_learning_rate: None,
         }
+    }
+
+    #[test]
+    fn a_student_learning_rate_fixes_the_students_lr_and_leaves_phase_one_alone() {
+        let robot = Arc::new(Robot::aidin8().unwrap());
+        let preset = Preset::resolve("tiny").unwrap();
+        let mut sizes = sizes();
+        sizes.student_learning_rate = Some(2e-4);
+        let p = plan(&sizes);
+        let out = Path::new("unused");
+        let build = |name: &str| {
+            let planned = p.iter().find(|s| s.name == name).unwrap();
+            build_stage(planned, &preset, "tiny", out, out, &robot, &sizes).unwrap()
+        };
+        for name in ["singlenet-s2", "ablation-noimit"] {
+            let stage = build(name);
+            assert_eq!(stage.preset.ppo.lr_schedule, LrSchedule::Fixed, "{name}");
+            assert_eq!(stage.preset.ppo.learning_rate, 2e-4, "{name}");
+        }
+        let skill = build("standup");
+        assert_eq!(skill.preset.ppo.lr_schedule, preset.ppo.lr_schedule);
+        assert_eq!(skill.preset.ppo.learning_rate, preset.ppo.learning_rate);
     }
 
     #[test]
@@ -384,5 +423,11 @@ mod tests {
         });
         let e = s.validate().unwrap_err();
         assert!(e.contains("pipeline.selector_warm_start.beta_floor"), "{e}");
+        for lr in [0.0, -1e-4, f64::NAN, 2.0] {
+            let mut s = sizes();
+            s.student_learning_rate = Some(lr);
+            let e = s.validate().unwrap_err();
+            assert!(e.contains("pipeline.student_learning_rate"), "{e}");
+        }
     }
 }
