@@ -308,42 +308,37 @@ fn sim_drop_detects_the_fall_and_auto_recovers_at_the_policy_rate() {
     assert!(report.ticks >= later.tick);
 }
 
-/// Sim in the loop with the shipped stand-up skill (`policies/standup.arspol`): in recover mode and put down sitting,
-/// the robot stands up, and the runtime reports the fall and the recovery — tilt and height held — within 5 s of
+/// Sim in the loop with a shipped policy (`policies/<id>.arspol`): in recover mode it first stands, then `drop` puts
+/// the robot down, and the runtime must report the fall and the recovery — tilt and height held — within 5 s of
 /// simulated time.
-#[test]
-fn the_shipped_standup_skill_stands_up_from_sitting() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/standup.arspol");
+fn the_shipped_policy_recovers(id: &str, drop: Disturbance) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../policies")
+        .join(format!("{id}.arspol"));
     let spec = agent::policy::RobotSpec {
         name: robot().name().to_string(),
         obs_dim: sim::OBS_DIM,
         act_dim: sim::ACTION_DIM,
     };
-    let policy =
-        PolicyFile::load(&path, &spec).expect("policies/standup.arspol ships with the repository");
+    let policy = PolicyFile::load(&path, &spec)
+        .unwrap_or_else(|e| panic!("{} ships with the repository: {e}", path.display()));
     let (rt, h) = Runtime::spawn(
         sim_backend(),
-        Some(("standup".into(), policy)),
+        Some((id.into(), policy)),
         RuntimeConfig::default(),
     )
     .unwrap();
-    // The skill acts through the fall and the landing, as in training (auto-recover would hand over only once the
+    // The policy acts through the fall and the landing, as in training (auto-recover would hand over only once the
     // fall is detected, after a limp landing: a start it never saw).
     // The free-running simulated clock may let the robot sag while damped before the command lands: wait until
-    // the skill stands, then start from a clean event queue.
+    // it stands, then start from a clean event queue.
     h.command(Command::Recover, T).unwrap();
     let h_ok = robot().success_height();
-    wait_for(&h, "the skill stands", |s| {
+    wait_for(&h, "the policy stands", |s| {
         !s.fallen && s.state.height > h_ok
     });
     events(&h);
-    // Put down sitting, legs folded under the body and the base below the fall height (0.3 m): it must stand up.
-    let drop = Command::Disturb(Disturbance::Drop {
-        height: 0.29,
-        rpy: [0.12, -0.08, 0.3],
-        q: Some(*robot().sitting()),
-    });
-    let dropped = h.command(drop, T).unwrap();
+    let dropped = h.command(Command::Disturb(drop), T).unwrap();
     let window = (5.0 / DT) as u64;
     let end = wait_for(&h, "5 s after the drop", |s| {
         s.tick >= dropped.tick + window
@@ -367,6 +362,88 @@ fn the_shipped_standup_skill_stands_up_from_sitting() {
         end.state.height > h_ok,
         "still standing: {}",
         end.state.height
+    );
+    rt.shutdown().unwrap();
+}
+
+/// The stand-up skill, put down sitting (legs folded under the body, the base below the fall height of 0.3 m).
+#[test]
+fn the_shipped_standup_skill_stands_up_from_sitting() {
+    the_shipped_policy_recovers(
+        "standup",
+        Disturbance::Drop {
+            height: 0.29,
+            rpy: [0.12, -0.08, 0.3],
+            q: Some(*robot().sitting()),
+        },
+    );
+}
+
+/// The agent's default, the single-network ARS controller, dropped again and again in the agent's runtime: from its
+/// sides, its back and pitched over, from 0.8 m, it must stand up within 5 s of most drops (93.5 % of 200 random drops
+/// in the trainer's evaluation), and the safety layer must never cut a recovery off.
+#[test]
+fn the_shipped_ars_policy_recovers_from_repeated_drops() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/ars.arspol");
+    let spec = agent::policy::RobotSpec {
+        name: robot().name().to_string(),
+        obs_dim: sim::OBS_DIM,
+        act_dim: sim::ACTION_DIM,
+    };
+    let policy =
+        PolicyFile::load(&path, &spec).expect("policies/ars.arspol ships with the repository");
+    let (rt, h) = Runtime::spawn(
+        sim_backend(),
+        Some(("ars".into(), policy)),
+        RuntimeConfig::default(),
+    )
+    .unwrap();
+    h.command(Command::Recover, T).unwrap();
+    events(&h);
+    let starts: [[f32; 3]; 10] = [
+        [1.6, 0.2, 0.0],
+        [-1.6, -0.3, 1.0],
+        [1.2, 0.0, 2.0],
+        [-1.2, 0.4, -1.0],
+        [0.3, 1.3, 0.0],
+        [-0.2, -1.3, 0.5],
+        [2.6, 0.3, 0.0],
+        [-2.4, -0.2, 1.5],
+        [0.8, 0.8, 0.0],
+        [std::f32::consts::PI, 0.0, 0.0],
+    ];
+    let window = (5.0 / DT) as u64;
+    // 84 % of these drops recover in the runtime (12 runs of 10: 7–10 each); 30 drops with at least 18 keep a chance
+    // failure near 1e-4 while a policy that stands half as often fails.
+    let (mut recovered, drops) = (0, 3 * starts.len());
+    for rpy in starts.into_iter().cycle().take(drops) {
+        let dropped = h
+            .command(
+                Command::Disturb(Disturbance::Drop {
+                    height: 0.8,
+                    rpy,
+                    q: None,
+                }),
+                T,
+            )
+            .unwrap();
+        wait_for(&h, "5 s after the drop", |s| {
+            s.tick >= dropped.tick + window
+        });
+        let ev = events(&h);
+        assert!(
+            !ev.iter()
+                .any(|e| matches!(e, Event::LimitExceeded { .. } | Event::ModeChanged { .. })),
+            "the recovery runs in recover mode to the end: {rpy:?} {ev:?}"
+        );
+        let up = ev
+            .iter()
+            .any(|e| matches!(e, Event::Recovered { tick, .. } if *tick <= dropped.tick + window));
+        recovered += up as usize;
+    }
+    assert!(
+        recovered >= 18,
+        "recovered from {recovered} of {drops} drops"
     );
     rt.shutdown().unwrap();
 }

@@ -10,9 +10,13 @@ use super::mode::Mode;
 pub struct SoftLimits {
     /// Targets are kept this far inside the joint position limits (rad).
     pub position_margin: f32,
-    /// Above this speed on any joint (rad/s) the robot goes to damp with a `LimitExceeded` event; `None`: 1.5 × the
-    /// motor's speed limit.
+    /// A joint over this speed (rad/s) while its drive pushes it faster (τ·q̇ > 0), for `velocity_hold_s`, sends the
+    /// robot to damp with a `LimitExceeded` event; `None`: 1.5 × the motor's speed limit. Speeds a fall or a landing
+    /// forces on the legs while the servos brake do not count: a recovery runs through them (in the sim, 17 rad/s on
+    /// a side drop tripped the ARS recovery at the landing when any speed over the limit counted).
     pub velocity: Option<f32>,
+    /// How long (s) the drive must keep a joint over `velocity` before it trips.
+    pub velocity_hold_s: f32,
     /// The PD torque the target asks for is capped at this (N·m); `None`: the motor's peak torque.
     pub torque: Option<f32>,
 }
@@ -22,6 +26,7 @@ impl Default for SoftLimits {
         Self {
             position_margin: 0.02,
             velocity: None,
+            velocity_hold_s: 0.02,
             torque: None,
         }
     }
@@ -112,6 +117,12 @@ impl RuntimeConfig {
         if let Some(v) = l.velocity {
             positive("limits.velocity", v as f64)?;
         }
+        if !(l.velocity_hold_s.is_finite() && (0.0..=1.0).contains(&l.velocity_hold_s)) {
+            return Err(format!(
+                "limits.velocity_hold_s must be in [0, 1] s, got {}",
+                l.velocity_hold_s
+            ));
+        }
         if let Some(t) = l.torque {
             positive("limits.torque", t as f64)?;
         }
@@ -199,5 +210,13 @@ mod tests {
         let c: RuntimeConfig = serde_json::from_str(json).unwrap();
         assert!(c.validate().unwrap_err().contains("recovered_tilt_deg"));
         assert!(serde_json::from_str::<RuntimeConfig>(r#"{"polcy_rate_hz": 1}"#).is_err());
+        for hold in ["-0.01", "2.0"] {
+            let json = format!(r#"{{"limits": {{"velocity_hold_s": {hold}}}}}"#);
+            let c: RuntimeConfig = serde_json::from_str(&json).unwrap();
+            assert!(
+                c.validate().unwrap_err().contains("velocity_hold_s"),
+                "{hold}"
+            );
+        }
     }
 }

@@ -1,5 +1,5 @@
 //! Safety checks on every PD period: joint soft limits on the targets (position and PD torque), a joint speed
-//! limit, finiteness of policy outputs, and fall / recovery detection from projected gravity and base height.
+//! limit (while the drive pushes a joint over it, sustained), finiteness of policy outputs, and fall / recovery detection from projected gravity and base height.
 
 use sim::{RobotState, NUM_JOINTS};
 
@@ -22,6 +22,9 @@ pub struct Safety {
     lower: [f32; NUM_JOINTS],
     upper: [f32; NUM_JOINTS],
     velocity: f32,
+    velocity_hold_s: f64,
+    /// Robot time since which some joint has been driven over `velocity` without a break.
+    over_since: Option<f64>,
     torque: f32,
     kp: f32,
     kd: f32,
@@ -42,6 +45,8 @@ impl Safety {
             lower: info.lower.map(|l| l + m),
             upper: info.upper.map(|u| u - m),
             velocity: limits.velocity.unwrap_or(1.5 * info.velocity_limit),
+            velocity_hold_s: limits.velocity_hold_s as f64,
+            over_since: None,
             torque: limits.torque.unwrap_or(info.torque_limit),
             kp: info.kp,
             kd: info.kd,
@@ -67,12 +72,23 @@ impl Safety {
         }
     }
 
-    /// The first joint faster than the soft speed limit, with its speed.
-    pub fn velocity_violation(&self, s: &RobotState) -> Option<(usize, f32)> {
-        s.qd.iter()
-            .enumerate()
-            .find(|(_, v)| v.is_nan() || v.abs() > self.velocity)
-            .map(|(j, v)| (j, *v))
+    /// The joint that trips the speed limit, with its speed: a NaN at once; else a joint over the limit while its
+    /// drive pushes it faster (τ·q̇ > 0), once some joint has done so for the hold time. A fall or a landing whips
+    /// the legs past the limit while the servos brake; that is not a fault of the controller. Feed every period.
+    pub fn velocity_violation(&mut self, s: &RobotState) -> Option<(usize, f32)> {
+        if let Some(j) = s.qd.iter().position(|v| v.is_nan()) {
+            return Some((j, s.qd[j]));
+        }
+        let driven = |j: usize| s.qd[j].abs() > self.velocity && s.tau[j] * s.qd[j] > 0.0;
+        let Some(j) = (0..NUM_JOINTS)
+            .filter(|&j| driven(j))
+            .max_by(|&a, &b| s.qd[a].abs().total_cmp(&s.qd[b].abs()))
+        else {
+            self.over_since = None;
+            return None;
+        };
+        let since = *self.over_since.get_or_insert(s.time);
+        (s.time - since >= self.velocity_hold_s).then_some((j, s.qd[j]))
     }
 
     pub fn is_fallen(&self) -> bool {
@@ -167,15 +183,63 @@ mod tests {
     }
 
     #[test]
-    fn speed_limit_and_non_finite_speeds() {
-        let s = Safety::new(&info(), &SoftLimits::default(), &FallDetection::default());
-        let mut st = RobotState::default();
-        assert_eq!(s.velocity_violation(&st), None);
-        st.qd[4] = -16.0;
-        assert_eq!(s.velocity_violation(&st), Some((4, -16.0)));
-        st.qd[4] = 0.0;
-        st.qd[7] = f32::NAN;
-        assert_eq!(s.velocity_violation(&st).map(|v| v.0), Some(7));
+    fn speed_limit_trips_when_driven_and_sustained_or_on_nan() {
+        // Soft limit 15 rad/s (1.5 × 10), held 20 ms.
+        let mut s = Safety::new(&info(), &SoftLimits::default(), &FallDetection::default());
+        let at = |time: f64, j: usize, qd: f32, tau: f32| {
+            let mut st = RobotState {
+                time,
+                ..Default::default()
+            };
+            st.qd[j] = qd;
+            st.tau[j] = tau;
+            st
+        };
+        assert_eq!(s.velocity_violation(&at(0.0, 4, 0.0, 0.0)), None);
+        // A fall whips the joint at 40 rad/s while the servo brakes: never a trip.
+        for k in 0..40 {
+            assert_eq!(
+                s.velocity_violation(&at(k as f64 * 0.0025, 4, -40.0, 30.0)),
+                None
+            );
+        }
+        // Driven over the limit for 17.5 ms, then under: no trip, and the hold starts again.
+        for k in 0..8 {
+            let t = 0.1 + k as f64 * 0.0025;
+            assert_eq!(s.velocity_violation(&at(t, 4, -16.0, -5.0)), None, "{k}");
+        }
+        assert_eq!(s.velocity_violation(&at(0.12, 4, 14.0, 5.0)), None);
+        assert_eq!(
+            s.velocity_violation(&at(0.1225, 4, -16.0, -5.0)),
+            None,
+            "restarted"
+        );
+        // Sustained: trips after 20 ms, naming the fastest driven joint.
+        for k in 1..8 {
+            let t = 0.1225 + k as f64 * 0.0025;
+            assert_eq!(s.velocity_violation(&at(t, 4, -16.0, -5.0)), None);
+        }
+        let mut st = at(0.1425, 4, -16.0, -5.0);
+        (st.qd[9], st.tau[9]) = (20.0, 1.0);
+        (st.qd[2], st.tau[2]) = (30.0, -10.0);
+        assert_eq!(s.velocity_violation(&st), Some((9, 20.0)));
+        // A NaN trips at once.
+        let mut s = Safety::new(&info(), &SoftLimits::default(), &FallDetection::default());
+        assert_eq!(
+            s.velocity_violation(&at(0.0, 7, f32::NAN, 0.0))
+                .map(|v| v.0),
+            Some(7)
+        );
+        // A zero hold trips at the first driven period over.
+        let limits = SoftLimits {
+            velocity_hold_s: 0.0,
+            ..SoftLimits::default()
+        };
+        let mut s = Safety::new(&info(), &limits, &FallDetection::default());
+        assert_eq!(
+            s.velocity_violation(&at(0.0, 3, 15.5, 2.0)),
+            Some((3, 15.5))
+        );
         assert!(all_finite(&[1.0, 2.0]) && !all_finite(&[1.0, f32::INFINITY]));
     }
 
