@@ -308,10 +308,8 @@ fn sim_drop_detects_the_fall_and_auto_recovers_at_the_policy_rate() {
     assert!(report.ticks >= later.tick);
 }
 
-/// Sim in the loop with a shipped policy (`policies/<id>.arspol`): in recover mode it first stands, then `drop` puts
-/// the robot down, and the runtime must report the fall and the recovery — tilt and height held — within 5 s of
-/// simulated time.
-fn the_shipped_policy_recovers(id: &str, drop: Disturbance) {
+/// `policies/<id>.arspol`, the file a fresh clone ships.
+fn shipped_policy(id: &str) -> PolicyFile {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../policies")
         .join(format!("{id}.arspol"));
@@ -320,8 +318,15 @@ fn the_shipped_policy_recovers(id: &str, drop: Disturbance) {
         obs_dim: sim::OBS_DIM,
         act_dim: sim::ACTION_DIM,
     };
-    let policy = PolicyFile::load(&path, &spec)
-        .unwrap_or_else(|e| panic!("{} ships with the repository: {e}", path.display()));
+    PolicyFile::load(&path, &spec)
+        .unwrap_or_else(|e| panic!("{} ships with the repository: {e}", path.display()))
+}
+
+/// Sim in the loop with a shipped policy (`policies/<id>.arspol`): in recover mode it first stands, then `drop` puts
+/// the robot down, and the runtime must report the fall and the recovery — tilt and height held — within 5 s of
+/// simulated time.
+fn the_shipped_policy_recovers(id: &str, drop: Disturbance) {
+    let policy = shipped_policy(id);
     let (rt, h) = Runtime::spawn(
         sim_backend(),
         Some((id.into(), policy)),
@@ -384,14 +389,7 @@ fn the_shipped_standup_skill_stands_up_from_sitting() {
 /// in the trainer's evaluation), and the safety layer must never cut a recovery off.
 #[test]
 fn the_shipped_ars_policy_recovers_from_repeated_drops() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/ars.arspol");
-    let spec = agent::policy::RobotSpec {
-        name: robot().name().to_string(),
-        obs_dim: sim::OBS_DIM,
-        act_dim: sim::ACTION_DIM,
-    };
-    let policy =
-        PolicyFile::load(&path, &spec).expect("policies/ars.arspol ships with the repository");
+    let policy = shipped_policy("ars");
     let (rt, h) = Runtime::spawn(
         sim_backend(),
         Some(("ars".into(), policy)),
