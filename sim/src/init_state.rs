@@ -1,5 +1,7 @@
 //! Where an episode starts (paper §2.4): dropped from the air in a random orientation with random joint angles,
-//! an upright-biased drop for the stand-up task, or a Gaussian around the standing posture.
+//! an upright-biased drop for the stand-up task, or a Gaussian around the standing posture. An inverted-biased drop
+//! (not in the paper) is a curriculum for self-righting: uniform drops land on the back too rarely to learn the
+//! roll off it quickly.
 
 use crate::robot::{Robot, NUM_JOINTS};
 use crate::{Pose, Rotation, Vector};
@@ -17,9 +19,12 @@ pub struct InitConfig {
     pub p_upright_drop: f32,
     /// Gaussian around the standing posture.
     pub p_standing: f32,
+    /// Tilt at most `inverted_max_tilt` from fully inverted (on the back).
+    pub p_inverted_drop: f32,
     /// Base height above the terrain for drops (m), uniform in this range.
     pub drop_height: [f32; 2],
     pub upright_max_tilt: f32,
+    pub inverted_max_tilt: f32,
     /// Standard deviations of the standing Gaussian: joint angles (rad) and base roll/pitch (rad).
     pub standing_sigma_q: f32,
     pub standing_sigma_tilt: f32,
@@ -33,6 +38,8 @@ impl Default for InitConfig {
             p_standing: 0.1,
             drop_height: [0.8, 1.0],
             upright_max_tilt: 0.8,
+            p_inverted_drop: 0.0,
+            inverted_max_tilt: 1.0,
             standing_sigma_q: 0.1,
             standing_sigma_tilt: 0.05,
         }
@@ -45,11 +52,17 @@ pub enum InitKind {
     RandomDrop,
     UprightDrop,
     Standing,
+    InvertedDrop,
 }
 
 impl InitConfig {
     pub fn validate(&self) -> Result<(), String> {
-        let p = [self.p_random_drop, self.p_upright_drop, self.p_standing];
+        let p = [
+            self.p_random_drop,
+            self.p_upright_drop,
+            self.p_standing,
+            self.p_inverted_drop,
+        ];
         if p.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || p.iter().sum::<f32>() <= 0.0 {
             return Err(format!(
                 "init probabilities must be >= 0 and not all 0, got {p:?}"
@@ -63,6 +76,7 @@ impl InitConfig {
         }
         for (name, v) in [
             ("upright_max_tilt", self.upright_max_tilt),
+            ("inverted_max_tilt", self.inverted_max_tilt),
             ("standing_sigma_q", self.standing_sigma_q),
             ("standing_sigma_tilt", self.standing_sigma_tilt),
         ] {
@@ -75,15 +89,26 @@ impl InitConfig {
 
     /// Picks the kind of start.
     pub fn kind(&self, rng: &mut impl Rng) -> InitKind {
-        let total = self.p_random_drop + self.p_upright_drop + self.p_standing;
-        let u = rng.random::<f32>() * total;
-        if u < self.p_random_drop {
-            InitKind::RandomDrop
-        } else if u < self.p_random_drop + self.p_upright_drop {
-            InitKind::UprightDrop
-        } else {
-            InitKind::Standing
+        let kinds = [
+            (InitKind::RandomDrop, self.p_random_drop),
+            (InitKind::UprightDrop, self.p_upright_drop),
+            (InitKind::InvertedDrop, self.p_inverted_drop),
+            (InitKind::Standing, self.p_standing),
+        ];
+        let total: f32 = kinds.iter().map(|(_, p)| p).sum();
+        let mut u = rng.random::<f32>() * total;
+        for (kind, p) in kinds {
+            if u < p {
+                return kind;
+            }
+            u -= p;
         }
+        // Rounding can leave u at the total: the last kind with any weight.
+        kinds
+            .iter()
+            .rev()
+            .find(|(_, p)| *p > 0.0)
+            .map_or(InitKind::RandomDrop, |(k, _)| *k)
     }
 
     /// Base pose (relative to the terrain height `ground` under the start) and joint angles of one start.
@@ -106,10 +131,14 @@ impl InitConfig {
                 let z = ground + rng.random_range(lo..=hi);
                 (Pose::from_parts(Vector::new(0.0, 0.0, z), rot), uniform_q)
             }
-            InitKind::UprightDrop => {
+            InitKind::UprightDrop | InitKind::InvertedDrop => {
                 let tilt_axis = rng.random_range(0.0..std::f32::consts::TAU);
-                let tilt = rng.random_range(0.0..=self.upright_max_tilt);
                 let axis = Vector::new(tilt_axis.cos(), tilt_axis.sin(), 0.0);
+                let tilt = if kind == InitKind::UprightDrop {
+                    rng.random_range(0.0..=self.upright_max_tilt)
+                } else {
+                    std::f32::consts::PI - rng.random_range(0.0..=self.inverted_max_tilt)
+                };
                 let rot = Rotation::from_axis_angle(axis, tilt) * yaw;
                 let z = ground + rng.random_range(lo..=hi);
                 (Pose::from_parts(Vector::new(0.0, 0.0, z), rot), uniform_q)
@@ -184,6 +213,47 @@ mod tests {
     }
 
     #[test]
+    fn inverted_drops_respect_their_tilt_bound() {
+        let robot = Robot::aidin8().unwrap();
+        let cfg = InitConfig::default();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(8);
+        let mut near_inverted = 0;
+        for _ in 0..500 {
+            let (pose, _) = cfg.sample(InitKind::InvertedDrop, &robot, 0.0, &mut rng);
+            let up = pose.rotation * Vector::Z;
+            assert!(up.z <= -cfg.inverted_max_tilt.cos() + 1e-5, "up.z {}", up.z);
+            near_inverted += usize::from(up.z < -0.9);
+        }
+        // Tilt from inverted uniform in [0, 1] rad: P(up.z < -0.9) = acos(0.9) ≈ 0.45.
+        assert!((180..=270).contains(&near_inverted), "{near_inverted}");
+    }
+
+    #[test]
+    fn every_kind_is_drawn_in_proportion() {
+        let cfg = InitConfig {
+            p_random_drop: 1.0,
+            p_upright_drop: 1.0,
+            p_standing: 1.0,
+            p_inverted_drop: 1.0,
+            ..Default::default()
+        };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+        let n = 8000;
+        let mut counts = [0usize; 4];
+        for _ in 0..n {
+            counts[match cfg.kind(&mut rng) {
+                InitKind::RandomDrop => 0,
+                InitKind::UprightDrop => 1,
+                InitKind::Standing => 2,
+                InitKind::InvertedDrop => 3,
+            }] += 1;
+        }
+        for c in counts {
+            assert!((c as f32 / n as f32 - 0.25).abs() < 0.03, "{counts:?}");
+        }
+    }
+
+    #[test]
     fn mixture_probabilities_are_honoured() {
         let cfg = InitConfig {
             p_random_drop: 1.0,
@@ -203,5 +273,24 @@ mod tests {
         }
         .validate()
         .is_err());
+        for bad in [
+            InitConfig {
+                p_inverted_drop: -0.5,
+                ..Default::default()
+            },
+            InitConfig {
+                inverted_max_tilt: 4.0,
+                ..Default::default()
+            },
+        ] {
+            assert!(bad.validate().is_err(), "{bad:?}");
+        }
+        let err = InitConfig {
+            inverted_max_tilt: f32::NAN,
+            ..Default::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(err.contains("inverted_max_tilt"), "{err}");
     }
 }

@@ -260,18 +260,15 @@ fn run_episode<A: Act>(
 
 /// Runs `cfg.episodes` episodes in parallel (each its own seed, no randomisation or pushes, sensor noise on).
 pub fn evaluate<A: Act>(controller: &A, robot: Arc<Robot>, cfg: &EvalConfig) -> EvalReport {
-    let mix = match cfg.init {
-        InitKind::RandomDrop => (1.0, 0.0, 0.0),
-        InitKind::UprightDrop => (0.0, 1.0, 0.0),
-        InitKind::Standing => (0.0, 0.0, 1.0),
-    };
+    let one_hot = |k: InitKind| if cfg.init == k { 1.0 } else { 0.0 };
     let env_cfg = Arc::new(EnvConfig {
         episode_length: cfg.window + cfg.hold + 1.0,
         terrain: cfg.terrain.clone(),
         init: InitConfig {
-            p_random_drop: mix.0,
-            p_upright_drop: mix.1,
-            p_standing: mix.2,
+            p_random_drop: one_hot(InitKind::RandomDrop),
+            p_upright_drop: one_hot(InitKind::UprightDrop),
+            p_standing: one_hot(InitKind::Standing),
+            p_inverted_drop: one_hot(InitKind::InvertedDrop),
             ..cfg.starts.clone()
         },
         randomization: Randomization::none(),

@@ -75,7 +75,16 @@ fn step_us(
 }
 
 fn policy_steps_per_s(robot: &Arc<Robot>, n: usize, iters: usize) -> Result<f64> {
-    let mut v = VecEnv::new(robot.clone(), EnvConfig::default(), n, 7, 0)?;
+    policy_steps_per_s_on(robot, n, iters, 0)
+}
+
+fn policy_steps_per_s_on(
+    robot: &Arc<Robot>,
+    n: usize,
+    iters: usize,
+    threads: usize,
+) -> Result<f64> {
+    let mut v = VecEnv::new(robot.clone(), EnvConfig::default(), n, 7, threads)?;
     let mut b = Buffers::new(n, 0);
     let actions: Vec<f32> = (0..n * ACTION_DIM)
         .map(|i| ((i * 37) % 11) as f32 * 0.4 - 2.0)
@@ -142,6 +151,21 @@ fn main() -> Result<()> {
     // `--only standing|lying [STEPS]`: just that single-environment loop, no anchor (for `perf record`).
     let args: Vec<String> = std::env::args().skip(1).collect();
     if let Some(pos) = args.first().filter(|a| *a == "--only").map(|_| &args[1..]) {
+        if pos.first().map(String::as_str) == Some("vec") {
+            // `--only vec N THREADS`: the training workload (random drops, random targets) on N environments.
+            let arg = |i: usize, default: usize| -> Result<usize> {
+                pos.get(i).map_or(Ok(default), |s| {
+                    s.parse().with_context(|| format!("bad number {s:?}"))
+                })
+            };
+            let (n, threads) = (arg(1, 64)?, arg(2, 1)?);
+            let sps = policy_steps_per_s_on(&robot, n, 2000 / n.max(1) + 20, threads)?;
+            println!(
+                "N = {n}, {threads} thread(s): {sps:.0} policy steps/s ≈ {:.1} µs/physics step/thread",
+                threads as f64 * 1e6 / (4.0 * sps)
+            );
+            return Ok(());
+        }
         let inverted = match pos.first().map(String::as_str) {
             Some("standing") => false,
             Some("lying") => true,

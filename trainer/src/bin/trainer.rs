@@ -27,6 +27,8 @@ enum Init {
     Drop,
     Upright,
     Standing,
+    /// Within the task's `inverted_max_tilt` of upside down (default 1 rad).
+    Inverted,
 }
 
 /// Scripted references: drive every joint to a posture, or go limp.
@@ -476,6 +478,7 @@ fn main() -> Result<()> {
                     Init::Drop => InitKind::RandomDrop,
                     Init::Upright => InitKind::UprightDrop,
                     Init::Standing => InitKind::Standing,
+                    Init::Inverted => InitKind::InvertedDrop,
                 },
                 terrain: if stairs > 0.0 {
                     TerrainConfig::Stairs {
