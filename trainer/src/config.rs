@@ -31,6 +31,28 @@ pub enum LrSchedule {
     Fixed,
     /// rsl_rl's KL rule ([`AdaptiveLr`]).
     Adaptive(AdaptiveLr),
+    /// From `learning_rate` at iteration 0 straight down to `final_lr` at `iterations`, then held: the last
+    /// iterations take small steps, so the policy a run ends on is not one large step's luck.
+    Linear {
+        final_lr: f64,
+        iterations: u64,
+    },
+}
+
+impl LrSchedule {
+    /// The learning rate of an iteration, for the schedules that depend on time only (`None` for the others).
+    pub fn at(&self, start: f64, iteration: u64) -> Option<f64> {
+        match *self {
+            LrSchedule::Linear {
+                final_lr,
+                iterations,
+            } => {
+                let f = iteration.min(iterations) as f64 / iterations.max(1) as f64;
+                Some(start + (final_lr - start) * f)
+            }
+            LrSchedule::Fixed | LrSchedule::Adaptive(_) => None,
+        }
+    }
 }
 
 /// Everything PPO needs besides the observation and action sizes.
@@ -111,17 +133,28 @@ impl PpoConfig {
         if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
             return bad("learning_rate", "must be a positive finite number");
         }
-        if let LrSchedule::Adaptive(a) = &self.lr_schedule {
-            if !(a.desired_kl > 0.0
-                && a.min_lr > 0.0
-                && a.min_lr <= a.max_lr
-                && a.max_lr.is_finite())
+        match self.lr_schedule {
+            LrSchedule::Adaptive(a)
+                if !(a.desired_kl > 0.0
+                    && a.min_lr > 0.0
+                    && a.min_lr <= a.max_lr
+                    && a.max_lr.is_finite()) =>
             {
                 return bad(
                     "lr_schedule",
                     "needs desired_kl > 0 and 0 < min_lr <= max_lr",
                 );
             }
+            LrSchedule::Linear {
+                final_lr,
+                iterations,
+            } if !(final_lr.is_finite() && final_lr > 0.0 && iterations > 0) => {
+                return bad(
+                    "lr_schedule",
+                    "linear needs final_lr > 0 (finite) and iterations >= 1",
+                );
+            }
+            _ => {}
         }
         if !(0.0..=1.0).contains(&self.gamma) {
             return bad("gamma", "must be in [0, 1]");
@@ -196,6 +229,43 @@ mod tests {
         );
         assert_eq!(c.entropy_coef, 0.01);
         assert!(c.validate().is_ok());
+    }
+
+    #[test]
+    fn the_linear_schedule_falls_to_its_final_lr_and_stays() {
+        let c: PpoConfig = toml::from_str(
+            "learning_rate = 3e-4\nlr_schedule = { kind = \"linear\", final_lr = 3e-5, iterations = 100 }\n",
+        )
+        .expect("valid toml");
+        assert!(c.validate().is_ok());
+        let at = |i| c.lr_schedule.at(c.learning_rate, i).expect("time-only");
+        assert_eq!(at(0), 3e-4);
+        assert!((at(50) - 1.65e-4).abs() < 1e-12);
+        assert!((at(100) - 3e-5).abs() < 1e-12);
+        assert_eq!(at(100), at(1000));
+        assert_eq!(LrSchedule::Fixed.at(1e-3, 5), None);
+        for bad in [
+            LrSchedule::Linear {
+                final_lr: 0.0,
+                iterations: 10,
+            },
+            LrSchedule::Linear {
+                final_lr: 1e-4,
+                iterations: 0,
+            },
+        ] {
+            let c = PpoConfig {
+                lr_schedule: bad,
+                ..PpoConfig::default()
+            };
+            assert!(matches!(
+                c.validate(),
+                Err(ConfigError::Invalid {
+                    field: "lr_schedule",
+                    ..
+                })
+            ));
+        }
     }
 
     #[test]

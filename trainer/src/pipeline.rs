@@ -45,6 +45,10 @@ pub struct PipelineSizes {
     /// KL-adaptive one. None: the preset's schedule, as the paper trains them.
     #[serde(default)]
     pub student_learning_rate: Option<f64>,
+    /// With it, the students' lr falls linearly from `student_learning_rate` (or the preset's) to this value over
+    /// their iterations ([`LrSchedule::Linear`]).
+    #[serde(default)]
+    pub student_final_learning_rate: Option<f64>,
 }
 
 impl PipelineSizes {
@@ -67,11 +71,15 @@ impl PipelineSizes {
         if let Some(w) = &self.selector_warm_start {
             w.validate("pipeline.selector_warm_start")?;
         }
-        if let Some(lr) = self.student_learning_rate {
-            if !(lr.is_finite() && lr > 0.0 && lr <= 1.0) {
-                return Err(format!(
-                    "pipeline.student_learning_rate must be in (0, 1], got {lr}"
-                ));
+        for (name, lr) in [
+            ("student_learning_rate", self.student_learning_rate),
+            (
+                "student_final_learning_rate",
+                self.student_final_learning_rate,
+            ),
+        ] {
+            if let Some(lr) = lr.filter(|lr| !(lr.is_finite() && *lr > 0.0 && *lr <= 1.0)) {
+                return Err(format!("pipeline.{name} must be in (0, 1], got {lr}"));
             }
         }
         Ok(())
@@ -329,6 +337,12 @@ fn build_stage(
         preset.ppo.learning_rate = lr;
         preset.ppo.lr_schedule = LrSchedule::Fixed;
     }
+    if let (true, Some(final_lr)) = (student, sizes.student_final_learning_rate) {
+        preset.ppo.lr_schedule = LrSchedule::Linear {
+            final_lr,
+            iterations: planned.iterations,
+        };
+    }
     Ok(Stage {
         task,
         preset,
@@ -357,6 +371,7 @@ mod tests {
             eval_episodes: 1,
             selector_warm_start: None,
             student_learning_rate: None,
+            student_final_learning_rate: None,
         }
     }
 
@@ -380,6 +395,25 @@ mod tests {
         let skill = build("standup");
         assert_eq!(skill.preset.ppo.lr_schedule, preset.ppo.lr_schedule);
         assert_eq!(skill.preset.ppo.learning_rate, preset.ppo.learning_rate);
+
+        sizes.student_final_learning_rate = Some(2e-5);
+        let build = |name: &str| {
+            let planned = p.iter().find(|s| s.name == name).unwrap();
+            build_stage(planned, &preset, "tiny", out, out, &robot, &sizes).unwrap()
+        };
+        let student = build("ablation-noimit");
+        assert_eq!(
+            student.preset.ppo.lr_schedule,
+            LrSchedule::Linear {
+                final_lr: 2e-5,
+                iterations: 4
+            }
+        );
+        assert_eq!(student.preset.ppo.learning_rate, 2e-4);
+        assert_eq!(
+            build("standup").preset.ppo.lr_schedule,
+            preset.ppo.lr_schedule
+        );
     }
 
     #[test]
@@ -428,6 +462,10 @@ mod tests {
             s.student_learning_rate = Some(lr);
             let e = s.validate().unwrap_err();
             assert!(e.contains("pipeline.student_learning_rate"), "{e}");
+            let mut s = sizes();
+            s.student_final_learning_rate = Some(lr);
+            let e = s.validate().unwrap_err();
+            assert!(e.contains("pipeline.student_final_learning_rate"), "{e}");
         }
     }
 }

@@ -57,6 +57,13 @@ impl Ppo {
             });
         }
         let mut order: Vec<usize> = (0..total).collect();
+        if let Some(lr) = self
+            .config
+            .lr_schedule
+            .at(self.config.learning_rate, self.iteration)
+        {
+            self.lr = lr;
+        }
         let mut sums = [0.0f64; 6];
         let mut count = 0usize;
         let mut result = Ok(());
@@ -211,6 +218,32 @@ mod tests {
         fn drain_stats(&mut self) -> Vec<(String, f64)> {
             self.0.drain_stats()
         }
+    }
+
+    #[test]
+    fn updates_follow_a_linear_lr_schedule() {
+        let config = PpoConfig {
+            actor_hidden: vec![8],
+            critic_hidden: vec![8],
+            horizon: 4,
+            learning_rate: 1e-3,
+            lr_schedule: crate::LrSchedule::Linear {
+                final_lr: 1e-4,
+                iterations: 2,
+            },
+            ..PpoConfig::default()
+        };
+        let mut ppo = Ppo::new(config, OBS_DIM, ACT_DIM, 0).expect("valid config");
+        let mut env = PointMassEnv::new(8, 0);
+        let lrs: Vec<f64> = (0..3)
+            .map(|_| {
+                ppo.collect(&mut env).expect("collect");
+                ppo.update().expect("update").learning_rate
+            })
+            .collect();
+        assert_eq!(lrs[0], 1e-3);
+        assert!((lrs[1] - 5.5e-4).abs() < 1e-12, "{lrs:?}");
+        assert!((lrs[2] - 1e-4).abs() < 1e-12, "{lrs:?}");
     }
 
     #[test]
