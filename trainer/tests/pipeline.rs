@@ -2,6 +2,8 @@
 //! hierarchical selector + two skills, the students imitate it, a second run skips what is done, and a stopped
 //! pipeline resumes.
 
+mod common;
+
 use agent::policy::{Kind, PolicyFile};
 use sim::Robot;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -38,15 +40,7 @@ impl Observer for Seen {
 }
 
 fn imitation_losses(run: &std::path::Path) -> Vec<f64> {
-    std::fs::read_to_string(run.join("metrics.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| {
-            serde_json::from_str::<serde_json::Value>(l).unwrap()["imitation_loss"]
-                .as_f64()
-                .unwrap()
-        })
-        .collect()
+    common::metric(run, "imitation_loss")
 }
 
 #[test]

@@ -1,5 +1,7 @@
 //! The training loop end to end on the `tiny` preset: train, stop, resume, export, evaluate.
 
+mod common;
+
 use sim::Robot;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -102,15 +104,7 @@ fn a_warm_start_imitates_a_policy_file_and_a_missing_one_is_named() {
     let mut a = args(&out.join("student"), false, 2);
     a.preset = preset_with(&teacher);
     train(&a, &stop, |_| {}).unwrap();
-    let losses: Vec<f64> = std::fs::read_to_string(out.join("student").join("metrics.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| {
-            serde_json::from_str::<serde_json::Value>(l).unwrap()["imitation_loss"]
-                .as_f64()
-                .unwrap()
-        })
-        .collect();
+    let losses = common::metric(&out.join("student"), "imitation_loss");
     assert!(
         losses.len() == 2 && losses.iter().all(|l| *l > 0.0),
         "{losses:?}"
