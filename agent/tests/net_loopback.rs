@@ -151,6 +151,22 @@ async fn lease_conflict_take_over_event_and_estop_from_anyone() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn discovery_that_cannot_ask_is_an_error_not_an_empty_fleet() {
+    let ep = endpoint();
+    let c = Client::connect(&NetConfig::loopback(&[&ep], &[]), "asker")
+        .await
+        .expect("client");
+    let nobody = c.discover_robots(Duration::from_millis(300), &[]).await;
+    assert!(
+        nobody.is_ok_and(|ids| ids.is_empty()),
+        "an open session answers: nobody"
+    );
+    c.session().close().await.expect("close the session");
+    let r = c.discover_robots(Duration::from_millis(300), &[]).await;
+    assert!(r.is_err(), "a closed session cannot ask, got {r:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn state_is_published_and_liveliness_tracks_the_robot() {
     let ep = endpoint();
     // The client listens and the node connects, so the client outlives the node.

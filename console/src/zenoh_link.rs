@@ -426,8 +426,13 @@ impl Inner {
         })
     }
 
-    /// The robots a deploy or rollback goes to, canary first.
-    async fn targets(&self, targets: &DeployTargets, canary: Option<&str>) -> Vec<String> {
+    /// The robots a deploy or rollback goes to, canary first. "All" is an error when the fleet could not be asked
+    /// at all, not the watch's possibly partial view.
+    async fn targets(
+        &self,
+        targets: &DeployTargets,
+        canary: Option<&str>,
+    ) -> Result<Vec<String>, LinkError> {
         let mut order = match targets {
             DeployTargets::One(id) => vec![id.clone()],
             DeployTargets::All => {
@@ -438,6 +443,7 @@ impl Inner {
                     .client
                     .discover_robots(self.opts.timeout, &[])
                     .await
+                    .map_err(|e| wire_map::link_error("every robot", e))?
                     .iter()
                     .map(|id| id.to_string())
                     .collect();
@@ -449,7 +455,7 @@ impl Inner {
             order.retain(|id| id != c);
             order.insert(0, c.to_string());
         }
-        order
+        Ok(order)
     }
 
     /// Uploads one policy to one robot, with its detached signature when it has one (robots with trusted keys
@@ -654,7 +660,7 @@ impl FleetLink for ZenohLink {
             PolicySummary::load(policy, &inner.opts.spec).map_err(|e| bad(e.to_string()))?;
         let bytes = std::fs::read(policy).map_err(|e| bad(e.to_string()))?;
         let single = matches!(targets, DeployTargets::One(_)) && canary.is_none();
-        let order = inner.targets(&targets, canary).await;
+        let order = inner.targets(&targets, canary).await?;
         let mut out = Vec::with_capacity(order.len());
         for (i, robot) in order.iter().enumerate() {
             let reply = match inner
@@ -693,7 +699,7 @@ impl FleetLink for ZenohLink {
         let inner = &self.inner;
         let single = matches!(targets, DeployTargets::One(_));
         let mut out = Vec::new();
-        for robot in inner.targets(&targets, None).await {
+        for robot in inner.targets(&targets, None).await? {
             let reply = match inner.rollback_one(&robot).await {
                 Ok(r) => r,
                 Err(e) if single => return Err(e),

@@ -259,7 +259,7 @@ pub async fn push(args: &PushArgs) -> Result<PushReport, PushError> {
             .collect(),
         Targets::All => Vec::new(),
     };
-    let alive = client.discover_robots(args.discovery, &wanted).await;
+    let alive = client.discover_robots(args.discovery, &wanted).await?;
     let targets = match &args.to {
         Targets::One(id) => vec![id.clone()],
         Targets::All if alive.is_empty() => return Err(PushError::NoRobots(args.discovery)),

@@ -160,20 +160,39 @@ impl Client {
     /// `within`). Without: once two looks 500 ms apart agree on a non-empty set, or at `within` — a session that has
     /// just connected (through a router above all) may see the fleet's tokens one at a time, and "every robot" must
     /// not mean "the first to answer".
-    pub async fn discover_robots(&self, within: Duration, wanted: &[RobotId]) -> Vec<RobotId> {
+    ///
+    /// A query that fails is retried until `within`; if none succeeded the last error is returned, so an empty
+    /// answer always means that nobody is alive, never that nobody could be asked.
+    pub async fn discover_robots(
+        &self,
+        within: Duration,
+        wanted: &[RobotId],
+    ) -> Result<Vec<RobotId>, ClientError> {
         let deadline = tokio::time::Instant::now() + within;
-        let mut last: Vec<RobotId> = Vec::new();
+        let mut last: Option<Vec<RobotId>> = None;
+        let mut error = None;
         loop {
-            let alive = self.robots().await.unwrap_or_default();
-            let done = if wanted.is_empty() {
-                !alive.is_empty() && alive == last
-            } else {
-                wanted.iter().all(|w| alive.contains(w))
-            };
-            if done || tokio::time::Instant::now() >= deadline {
-                return alive;
+            match self.robots().await {
+                Ok(alive) => {
+                    let done = if wanted.is_empty() {
+                        !alive.is_empty() && last.as_ref() == Some(&alive)
+                    } else {
+                        wanted.iter().all(|w| alive.contains(w))
+                    };
+                    if done {
+                        return Ok(alive);
+                    }
+                    last = Some(alive);
+                }
+                Err(e) => error = Some(e),
             }
-            last = alive;
+            if tokio::time::Instant::now() >= deadline {
+                return match (last, error) {
+                    (Some(alive), _) => Ok(alive),
+                    (None, Some(e)) => Err(e),
+                    (None, None) => Ok(Vec::new()),
+                };
+            }
             let pause = if wanted.is_empty() { 500 } else { 100 };
             tokio::time::sleep(Duration::from_millis(pause)).await;
         }
