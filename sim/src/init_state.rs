@@ -24,6 +24,7 @@ pub struct InitConfig {
     /// Base height above the terrain for drops (m), uniform in this range.
     pub drop_height: [f32; 2],
     pub upright_max_tilt: f32,
+    /// Largest angle between the base's up axis and straight down, for inverted drops (rad).
     pub inverted_max_tilt: f32,
     /// Standard deviations of the standing Gaussian: joint angles (rad) and base roll/pitch (rad).
     pub standing_sigma_q: f32,

@@ -31,8 +31,8 @@ pub enum LrSchedule {
     Fixed,
     /// rsl_rl's KL rule ([`AdaptiveLr`]).
     Adaptive(AdaptiveLr),
-    /// From `learning_rate` at iteration 0 straight down to `final_lr` at `iterations`, then held: the last
-    /// iterations take small steps, so the policy a run ends on is not one large step's luck.
+    /// From `learning_rate` at iteration 0 straight down to `final_lr` at `iterations`, then held, so that the last
+    /// iterations take small steps (for the ARS students it did not narrow the seed spread: README, "The full run").
     Linear {
         final_lr: f64,
         iterations: u64,

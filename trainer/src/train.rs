@@ -357,8 +357,11 @@ pub fn run_stage(
         let eval = (args.eval_episodes > 0).then(|| {
             let file = PolicyFile::load(&path, &crate::policy_io::robot_spec(&args.robot));
             file.map(|f| {
+                // Random drops are the harder test whenever a task trains on them.
                 let init = if task.init.p_random_drop > 0.0 {
                     InitKind::RandomDrop
+                } else if task.init.p_upright_drop == 0.0 && task.init.p_inverted_drop > 0.0 {
+                    InitKind::InvertedDrop
                 } else {
                     InitKind::UprightDrop
                 };

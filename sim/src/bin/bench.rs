@@ -74,16 +74,8 @@ fn step_us(
     (us, w.state().height, allocs)
 }
 
-fn policy_steps_per_s(robot: &Arc<Robot>, n: usize, iters: usize) -> Result<f64> {
-    policy_steps_per_s_on(robot, n, iters, 0)
-}
-
-fn policy_steps_per_s_on(
-    robot: &Arc<Robot>,
-    n: usize,
-    iters: usize,
-    threads: usize,
-) -> Result<f64> {
+/// `threads` 0: all cores.
+fn policy_steps_per_s(robot: &Arc<Robot>, n: usize, iters: usize, threads: usize) -> Result<f64> {
     let mut v = VecEnv::new(robot.clone(), EnvConfig::default(), n, 7, threads)?;
     let mut b = Buffers::new(n, 0);
     let actions: Vec<f32> = (0..n * ACTION_DIM)
@@ -159,7 +151,7 @@ fn main() -> Result<()> {
                 })
             };
             let (n, threads) = (arg(1, 64)?, arg(2, 1)?);
-            let sps = policy_steps_per_s_on(&robot, n, 2000 / n.max(1) + 20, threads)?;
+            let sps = policy_steps_per_s(&robot, n, 2000 / n.max(1) + 20, threads)?;
             println!(
                 "N = {n}, {threads} thread(s): {sps:.0} policy steps/s ≈ {:.1} µs/physics step/thread",
                 threads as f64 * 1e6 / (4.0 * sps)
@@ -274,7 +266,7 @@ fn main() -> Result<()> {
     println!("policy steps/s (decimation 4, random drops, all cores):");
     for n in [64usize, 256, 1024] {
         let before = rss_bytes();
-        let sps = policy_steps_per_s(&robot, n, (20_000 / n).max(10))?;
+        let sps = policy_steps_per_s(&robot, n, (20_000 / n).max(10), 0)?;
         let per_env = rss_bytes().saturating_sub(before) as f64 / n as f64 / (1024.0 * 1024.0);
         println!("  N = {n:5}: {sps:9.0} policy steps/s   ≈ {:.0} µs/physics step/core   RSS/env ≈ {per_env:.2} MiB",
             1e6 / (sps * 4.0) * rayon::current_num_threads() as f64);
