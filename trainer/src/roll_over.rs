@@ -4,7 +4,13 @@
 //!
 //! Bands of the roll angle a = |atan2(g_y, −g_z)| (0 upright, 180° on the back); the low side is the one gravity
 //! points to (g_y > 0: left), the left side when the body is level within `level_band`:
-//! - a ≥ `push_above` (on the back): every leg swings its hip to `push_hip` with the knee folded, pointing at the
+//! - a ≥ `tip_above` (on the back, the default): the legs take the fixed asymmetric posture `tip` — the front left
+//!   hip pointing at the ground, the hind right swung forward, the scapulae turned diagonally — on which the body has
+//!   no stable rest on its back and tips onto its right side, where the bands below take over. The trained
+//!   self-right skill rocks off its back through the same diagonal; the angles are a hill climb from that posture
+//!   (40 steps on 100 random drops). On 200 fresh drops within 1 rad of upside down the lift-and-sweep below
+//!   ends 2 % feet-down, the tip 30.5 %; on uniformly random drops 44 % and 62.5 %;
+//! - a ≥ `push_above` (on the back, with `tip_above` = 180): every leg swings its hip to `push_hip` with the knee folded, pointing at the
 //!   ground, the scapulae inward: the body rises onto its knees. Once the high side's hips are there, the low
 //!   side's legs fold out of the way (scapula neutral, hip 0, knee as sitting) and the high side's scapulae sweep
 //!   outward, rolling the body over the low side's edge;
@@ -49,7 +55,19 @@ pub struct RollOverConfig {
     pub extend_scap: f32,
     /// a = gain·(q* − q); 10 puts the PD target on q* (within the action clip).
     pub gain: f32,
+    /// Roll (degrees) above which the legs hold `tip` instead of the lift-and-sweep; 180 turns the tip off.
+    pub tip_above: f32,
+    /// Joint angles of the tip posture, in joint order (FL, FR, HL, HR × scapula, hip, knee).
+    pub tip: [f32; NUM_JOINTS],
 }
+
+/// The tip posture: see the module doc.
+const TIP: [f32; NUM_JOINTS] = [
+    0.45, 2.6, -2.8, // FL
+    -0.12, 2.51, -2.7, // FR
+    -0.31, -1.86, 2.8, // HL
+    -0.7, 1.8, 1.42, // HR
+];
 
 impl Default for RollOverConfig {
     fn default() -> Self {
@@ -69,6 +87,8 @@ impl Default for RollOverConfig {
             lever_knee: 0.5,
             extend_scap: 0.317,
             gain: 10.0,
+            tip_above: 119.0,
+            tip: TIP,
         }
     }
 }
@@ -109,6 +129,22 @@ impl RollOverConfig {
             self.push_above,
             self.rolling_below,
         ];
+        if !(self.tip_above.is_finite() && (0.0..=180.0).contains(&self.tip_above)) {
+            return Err(format!(
+                "roll-over tip_above must be within 0–180°, got {}",
+                self.tip_above
+            ));
+        }
+        if let Some((j, v)) = self
+            .tip
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !v.is_finite() || v.abs() > std::f32::consts::PI)
+        {
+            return Err(format!(
+                "roll-over tip[{j}] must be finite and within ±π, got {v}"
+            ));
+        }
         if !bands
             .iter()
             .all(|b| b.is_finite() && (0.0..=180.0).contains(b))
@@ -197,6 +233,9 @@ impl RollOver {
         if roll < c.sit_above {
             return out;
         }
+        if roll >= c.tip_above {
+            return c.tip;
+        }
         let lifted = (0..NUM_LEGS).all(|leg| {
             let (side, front) = side_front(leg);
             (side == low_side && roll < c.rolling_below)
@@ -262,6 +301,15 @@ mod tests {
         RollOver::new(RollOverConfig::default(), robot.sitting(), robot.standing()).unwrap()
     }
 
+    /// The reference with the lift-and-sweep on the back instead of the tip posture.
+    fn sweeping(robot: &Robot) -> RollOver {
+        let config = RollOverConfig {
+            tip_above: 180.0,
+            ..Default::default()
+        };
+        RollOver::new(config, robot.sitting(), robot.standing()).unwrap()
+    }
+
     /// An observation with this projected gravity and these joint angles, everything else zero.
     fn obs(g: [f32; 3], q: &[f32; NUM_JOINTS]) -> [f32; OBS_DIM] {
         let mut o = [0.0; OBS_DIM];
@@ -285,7 +333,7 @@ mod tests {
     #[test]
     fn on_the_back_it_lifts_on_all_legs_then_folds_the_low_side_and_sweeps_the_high_side() {
         let robot = Robot::aidin8().unwrap();
-        let r = reference(&robot);
+        let r = sweeping(&robot);
         let c = *r.config();
         // Rolled 175° with the left side lower (g_y > 0), legs sitting: every leg pushes, scapula inward.
         let (s, k) = (5f32.to_radians().sin(), 5f32.to_radians().cos());
@@ -324,6 +372,40 @@ mod tests {
                 ]
             );
         }
+    }
+
+    #[test]
+    fn on_the_back_it_holds_the_tip_posture_and_below_tip_above_the_bands_take_over() {
+        let robot = Robot::aidin8().unwrap();
+        let r = reference(&robot);
+        let c = *r.config();
+        for deg in [c.tip_above, 150.0, 180.0] {
+            let a = deg.to_radians();
+            let t = r.targets(&obs([0.0, a.sin(), -a.cos()], robot.sitting()));
+            assert_eq!(t, c.tip, "rolled {deg}°");
+        }
+        // Just below: on the side, as without the tip.
+        let a = (c.tip_above - 1.0).to_radians();
+        let o = obs([0.0, -a.sin(), -a.cos()], robot.sitting());
+        assert_eq!(r.targets(&o), sweeping(&robot).targets(&o));
+        assert_ne!(r.targets(&o), c.tip);
+    }
+
+    #[test]
+    fn the_tip_rights_more_inverted_drops_than_the_lift_and_sweep() {
+        // 20 drops within 1 rad of upside down: 6 against 0 when this was written.
+        let robot = Arc::new(Robot::aidin8().unwrap());
+        let cfg = crate::eval::EvalConfig {
+            episodes: 20,
+            init: sim::InitKind::InvertedDrop,
+            ..Default::default()
+        };
+        let tip = crate::eval::evaluate(&reference(&robot), robot.clone(), &cfg).feet_down_rate;
+        let sweep = crate::eval::evaluate(&sweeping(&robot), robot, &cfg).feet_down_rate;
+        assert!(
+            tip >= 0.15 && tip > sweep,
+            "tip {tip:.3} against the lift-and-sweep {sweep:.3}"
+        );
     }
 
     #[test]
@@ -411,6 +493,14 @@ mod tests {
             ..Default::default()
         };
         assert!(gain.validate().unwrap_err().contains("gain"));
+        let mut tip = RollOverConfig::default();
+        tip.tip[4] = 4.0;
+        assert!(tip.validate().unwrap_err().contains("tip[4]"));
+        let tip_above = RollOverConfig {
+            tip_above: 200.0,
+            ..Default::default()
+        };
+        assert!(tip_above.validate().unwrap_err().contains("tip_above"));
         let dir = std::env::temp_dir().join(format!("ars-roll-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("r.toml");
