@@ -10,10 +10,10 @@
 //!   self-right skill rocks off its back through the same diagonal; the angles are a hill climb from that posture
 //!   (40 steps on 100 random drops). On 200 fresh drops within 1 rad of upside down the lift-and-sweep below
 //!   ends 2 % feet-down, the tip 30.5 %; on uniformly random drops 44 % and 62.5 %;
-//! - a ≥ `push_above` (on the back, with `tip_above` = 180): every leg swings its hip to `push_hip` with the knee folded, pointing at the
-//!   ground, the scapulae inward: the body rises onto its knees. Once the high side's hips are there, the low
-//!   side's legs fold out of the way (scapula neutral, hip 0, knee as sitting) and the high side's scapulae sweep
-//!   outward, rolling the body over the low side's edge;
+//! - a ≥ `push_above` (on the back, with `tip_above` = 180): every leg swings its hip to `push_hip` with the knee
+//!   folded, pointing at the ground, the scapulae inward: the body rises onto its knees. Once the high side's hips
+//!   are there, the low side's legs fold out of the way (scapula neutral, hip 0, knee as sitting) and the high
+//!   side's scapulae sweep outward, rolling the body over the low side's edge;
 //! - `extend_above` ≤ a < `push_above` (on the side): the high side reaches for the ground beyond the body
 //!   (standing posture) while the low side levers the body up on its back edge (hip at `push_hip`, scapula outward);
 //! - `sit_above` ≤ a < `extend_above` (tilted, feet toward the ground): the low side extends (standing, scapula
@@ -129,22 +129,6 @@ impl RollOverConfig {
             self.push_above,
             self.rolling_below,
         ];
-        if !(self.tip_above.is_finite() && (0.0..=180.0).contains(&self.tip_above)) {
-            return Err(format!(
-                "roll-over tip_above must be within 0–180°, got {}",
-                self.tip_above
-            ));
-        }
-        if let Some((j, v)) = self
-            .tip
-            .iter()
-            .enumerate()
-            .find(|(_, v)| !v.is_finite() || v.abs() > std::f32::consts::PI)
-        {
-            return Err(format!(
-                "roll-over tip[{j}] must be finite and within ±π, got {v}"
-            ));
-        }
         if !bands
             .iter()
             .all(|b| b.is_finite() && (0.0..=180.0).contains(b))
@@ -173,6 +157,22 @@ impl RollOverConfig {
                     "roll-over {name} must be finite and within ±π, got {v}"
                 ));
             }
+        }
+        if !(self.tip_above.is_finite() && (0.0..=180.0).contains(&self.tip_above)) {
+            return Err(format!(
+                "roll-over tip_above must be within 0–180°, got {}",
+                self.tip_above
+            ));
+        }
+        if let Some((j, v)) = self
+            .tip
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !v.is_finite() || v.abs() > std::f32::consts::PI)
+        {
+            return Err(format!(
+                "roll-over tip[{j}] must be finite and within ±π, got {v}"
+            ));
         }
         if !(self.gain.is_finite() && self.gain > 0.0 && self.gain <= 100.0) {
             return Err(format!(
