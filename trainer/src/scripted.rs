@@ -25,13 +25,35 @@ pub struct Balance {
     /// Levelling: each leg extends by `level`·(s·g_y + f·g_x) rad of knee (the hip follows by half, keeping the
     /// foot under it), s = +1 left / −1 right, f = +1 front / −1 hind: the low side pushes, the high side gives.
     pub level: f32,
+    /// Hip and knee offsets (rad) added to the posture of the front legs: a crouched stance lowers the centre of mass
+    /// and leaves the knees room to extend when levelling.
+    pub crouch_front: [f32; 2],
+    /// The same for the hind legs.
+    pub crouch_hind: [f32; 2],
 }
 
 impl Balance {
     /// The largest gain accepted: beyond it every tilt saturates the joints.
     pub const MAX_GAIN: f32 = 10.0;
 
-    /// Checks every gain is finite and within ±[`Self::MAX_GAIN`]; the message names them all.
+    /// The largest crouch offset accepted (rad): beyond it the stance is another posture, not the task's.
+    pub const MAX_CROUCH: f32 = 0.5;
+
+    /// The posture offset of joint `j` (scapulae: none).
+    fn crouch(&self, j: usize) -> f32 {
+        let pair = if j / 3 < 2 {
+            self.crouch_front
+        } else {
+            self.crouch_hind
+        };
+        match j % 3 {
+            0 => 0.0,
+            k => pair[k - 1],
+        }
+    }
+
+    /// Checks every gain is finite and within ±[`Self::MAX_GAIN`] and every crouch offset within
+    /// ±[`Self::MAX_CROUCH`]; the message names them all.
     pub fn validate(&self) -> Result<(), String> {
         let gains = [
             self.k_roll,
@@ -40,22 +62,31 @@ impl Balance {
             self.d_pitch,
             self.level,
         ];
-        if gains
+        if !gains
             .iter()
             .all(|k| k.is_finite() && k.abs() <= Self::MAX_GAIN)
         {
+            return Err(format!(
+                "balance gains must be finite and within ±{}, got {self:?}",
+                Self::MAX_GAIN
+            ));
+        }
+        let mut crouch = self.crouch_front.iter().chain(&self.crouch_hind);
+        if crouch.all(|x| x.is_finite() && x.abs() <= Self::MAX_CROUCH) {
             Ok(())
         } else {
             Err(format!(
-                "balance gains must be finite and within ±{}, got {self:?}",
-                Self::MAX_GAIN
+                "balance crouch_front and crouch_hind must be finite and within ±{} rad, got {:?} and {:?}",
+                Self::MAX_CROUCH,
+                self.crouch_front,
+                self.crouch_hind
             ))
         }
     }
 }
 
-/// [`pose_tracker`] whose target posture leans the legs against the tilt: q* + (k_roll·g_y at each scapula,
-/// −k_pitch·g_x at each hip). A posture held with the legs fixed in the body frame topples once the centre of mass
+/// [`pose_tracker`] whose target posture, crouched by `balance`'s offsets, leans the legs against the tilt:
+/// q* + crouch + (k_roll·g_y at each scapula, −k_pitch·g_x at each hip). A posture held with the legs fixed in the body frame topples once the centre of mass
 /// leaves the ±0.22 m stance (≈ 20° of roll at 0.6 m); legs kept under the body in the world do not.
 pub fn balance_tracker(
     name: &str,
@@ -67,7 +98,7 @@ pub fn balance_tracker(
     let mut bias = vec![0.0; ACTION_DIM];
     for j in 0..ACTION_DIM {
         weights[j * OBS_DIM + layout::Q + j] = -gain;
-        bias[j] = gain * posture[j];
+        bias[j] = gain * (posture[j] + balance.crouch(j));
         let leg = j / 3;
         let side = if leg % 2 == 0 { 1.0 } else { -1.0 };
         let front = if leg < 2 { 1.0 } else { -1.0 };
@@ -162,5 +193,51 @@ mod tests {
         }
         // The high (left) front leg gives, the low (right) hind leg pushes.
         assert!(offset[2] < 0.0 && offset[11] < 0.0, "{offset:?}");
+    }
+
+    #[test]
+    fn the_crouch_moves_the_hips_and_knees_of_each_pair() {
+        let robot = sim::Robot::aidin8().unwrap();
+        let b = Balance {
+            crouch_front: [-0.1, -0.2],
+            crouch_hind: [0.3, 0.15],
+            ..Balance::default()
+        };
+        let c = balance_tracker("c", robot.standing(), 10.0, b);
+        // Level and on the posture: the target is the posture plus the offsets, the scapulae untouched.
+        let mut obs = [0.0; OBS_DIM];
+        obs[layout::Q..layout::Q + NUM_JOINTS].copy_from_slice(robot.standing());
+        obs[layout::GRAVITY + 2] = -1.0;
+        let mut a = [0.0; ACTION_DIM];
+        c.act(&obs, &mut c.scratch(), &mut a);
+        let want = [
+            0.0, -0.1, -0.2, 0.0, -0.1, -0.2, 0.0, 0.3, 0.15, 0.0, 0.3, 0.15,
+        ];
+        for j in 0..NUM_JOINTS {
+            let got = a[j] * sim::action::ACTION_SCALE;
+            assert!(
+                (got - want[j]).abs() < 1e-5,
+                "joint {j}: {got} vs {}",
+                want[j]
+            );
+        }
+    }
+
+    #[test]
+    fn balance_refuses_a_crouch_beyond_its_bound() {
+        let ok = Balance {
+            crouch_hind: [0.5, -0.5],
+            ..Balance::default()
+        };
+        assert!(ok.validate().is_ok());
+        for bad in [[0.51, 0.0], [0.0, f32::NAN]] {
+            let e = Balance {
+                crouch_front: bad,
+                ..Balance::default()
+            }
+            .validate()
+            .unwrap_err();
+            assert!(e.contains("crouch_front"), "{e}");
+        }
     }
 }

@@ -151,6 +151,40 @@ enum Command {
             allow_negative_numbers = true
         )]
         level: f32,
+        /// Damp the scripted tracker's roll: the scapulae move by −gain·ω_x (rad per rad/s).
+        #[arg(
+            long,
+            default_value_t = 0.0,
+            requires = "scripted",
+            allow_negative_numbers = true
+        )]
+        d_roll: f32,
+        /// Damp the scripted tracker's pitch: the hips move by −gain·ω_y (rad per rad/s).
+        #[arg(
+            long,
+            default_value_t = 0.0,
+            requires = "scripted",
+            allow_negative_numbers = true
+        )]
+        d_pitch: f32,
+        /// Crouch the scripted tracker's front legs: HIP,KNEE offsets (rad) added to the posture.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_values_t = [0.0, 0.0],
+            requires = "scripted",
+            allow_negative_numbers = true
+        )]
+        crouch_front: Vec<f32>,
+        /// Crouch the scripted tracker's hind legs: HIP,KNEE offsets (rad).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_values_t = [0.0, 0.0],
+            requires = "scripted",
+            allow_negative_numbers = true
+        )]
+        crouch_hind: Vec<f32>,
         /// Angles of `--scripted roll-over` from this TOML (fields of `trainer::roll_over::RollOverConfig`; those
         /// left out keep their defaults).
         #[arg(long, requires = "scripted")]
@@ -444,6 +478,10 @@ fn main() -> Result<()> {
             k_roll,
             k_pitch,
             level,
+            d_roll,
+            d_pitch,
+            crouch_front,
+            crouch_hind,
             roll_over,
             selfright,
             standup,
@@ -462,15 +500,22 @@ fn main() -> Result<()> {
             if !(gain.is_finite() && gain >= 0.0) {
                 bail!("--gain must be a finite number >= 0, got {gain}");
             }
+            let pair = |v: &[f32], flag: &str| -> Result<[f32; 2]> {
+                <[f32; 2]>::try_from(v)
+                    .map_err(|_| anyhow!("--{flag} takes HIP,KNEE (two numbers), got {v:?}"))
+            };
             let balance = Balance {
                 k_roll,
                 k_pitch,
+                d_roll,
+                d_pitch,
                 level,
-                ..Balance::default()
+                crouch_front: pair(&crouch_front, "crouch-front")?,
+                crouch_hind: pair(&crouch_hind, "crouch-hind")?,
             };
-            balance
-                .validate()
-                .map_err(|e| anyhow!("--k-roll, --k-pitch, --level: {e}"))?;
+            balance.validate().map_err(|e| {
+                anyhow!("--k-roll, --k-pitch, --d-roll, --d-pitch, --level, --crouch-*: {e}")
+            })?;
             let robot = Arc::new(Robot::load(&robot)?);
             let cfg = EvalConfig {
                 episodes,
