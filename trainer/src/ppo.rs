@@ -171,6 +171,11 @@ impl Ppo {
         }
     }
 
+    /// β of the imitation term; None without a teacher.
+    pub fn imitation_beta(&self) -> Option<f32> {
+        self.imitation.as_ref().map(|im| im.beta)
+    }
+
     /// Drops the teacher: pure PPO from the next update on.
     pub fn clear_teacher(&mut self) {
         self.imitation = None;

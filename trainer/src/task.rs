@@ -46,6 +46,10 @@ pub struct TaskConfig {
     pub init: InitConfig,
     #[serde(default)]
     pub reference: Reference,
+    /// Under a warm start β never falls below this, during it or after it (the preset's `warm_start.beta_floor`
+    /// where that is higher): for a task whose reward alone drifts away from what its reference does well.
+    #[serde(default)]
+    pub imitation_floor: f32,
 }
 
 fn default_alpha() -> f32 {
@@ -97,6 +101,12 @@ impl TaskConfig {
             return Err(invalid(format!(
                 "kernel_alpha must be > 0, got {}",
                 task.kernel_alpha
+            )));
+        }
+        if !(task.imitation_floor.is_finite() && task.imitation_floor >= 0.0) {
+            return Err(invalid(format!(
+                "imitation_floor must be a finite number >= 0, got {}",
+                task.imitation_floor
             )));
         }
         if let Some(h) = task.h_des {
@@ -184,5 +194,13 @@ mod tests {
             .replace("reference = \"roll-over\"", "reference = \"cartwheel\"");
         let e = TaskConfig::parse(&text, "t").unwrap_err().to_string();
         assert!(e.contains("cartwheel"), "{e}");
+        for bad in ["-0.1", "nan"] {
+            let text = format!(
+                "imitation_floor = {bad}\n{}",
+                include_str!("../tasks/selfright.toml")
+            );
+            let e = TaskConfig::parse(&text, "t").unwrap_err().to_string();
+            assert!(e.contains("imitation_floor"), "{e}");
+        }
     }
 }

@@ -275,15 +275,13 @@ pub fn run_stage(
         .append(true)
         .open(&metrics)
         .map_err(io(&metrics))?;
+    let warm_start = task_warm_start(preset.warm_start.as_ref(), task)?;
     let t0 = Instant::now();
     let per_iter = (preset.num_envs * preset.ppo.horizon) as u64;
     let (mut collect_s, mut sim_s, mut update_s) = (0.0, 0.0, 0.0);
     let mut stopped_early = false;
     while ppo.iteration() < total {
-        let warm_start = preset
-            .warm_start
-            .as_ref()
-            .filter(|_| args.teacher.is_none());
+        let warm_start = warm_start.as_ref().filter(|_| args.teacher.is_none());
         match warm_start.and_then(|w| Some((w, w.beta_at(ppo.iteration())?))) {
             Some((w, beta)) if !ppo.set_imitation_beta(beta) => {
                 ppo.set_teacher(warm_start_teacher(task, &args.robot, w)?, beta)?;
@@ -322,6 +320,7 @@ pub fn run_stage(
             "learning_rate": u.learning_rate,
             "grad_norm": u.grad_norm,
             "imitation_loss": u.imitation_loss,
+            "imitation_beta": ppo.imitation_beta(),
             "env": stats,
         });
         writeln!(log, "{line}").map_err(io(&metrics))?;
@@ -400,6 +399,24 @@ pub fn run_stage(
 }
 
 /// The scripted reference of `task`'s warm start, as a teacher.
+/// The preset's warm start with the task's `imitation_floor` under β (the higher floor wins).
+fn task_warm_start(
+    warm_start: Option<&crate::preset::WarmStart>,
+    task: &TaskConfig,
+) -> Result<Option<crate::preset::WarmStart>, TrainError> {
+    match warm_start {
+        Some(w) if task.imitation_floor > w.beta => Err(TrainError::Config(format!(
+            "task {}: imitation_floor {} is above warm_start.beta {}",
+            task.name, task.imitation_floor, w.beta
+        ))),
+        Some(w) => Ok(Some(crate::preset::WarmStart {
+            beta_floor: w.beta_floor.max(task.imitation_floor),
+            ..w.clone()
+        })),
+        None => Ok(None),
+    }
+}
+
 fn warm_start_teacher(
     task: &TaskConfig,
     robot: &Robot,
@@ -427,4 +444,37 @@ fn warm_start_teacher(
                 .map_err(TrainError::Config)?,
         ),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_task_floor_holds_beta_up_unless_the_preset_holds_it_higher() {
+        let preset = crate::preset::Preset::resolve("cpu").unwrap();
+        let w = preset.warm_start.as_ref().unwrap();
+        let mut task = TaskConfig::resolve("selfright").unwrap();
+        task.imitation_floor = 0.0;
+        let free = task_warm_start(Some(w), &task).unwrap().unwrap();
+        assert_eq!(free.beta_at(w.iterations + 1), None, "no floor: β ends");
+        task.imitation_floor = 0.2;
+        let held = task_warm_start(Some(w), &task).unwrap().unwrap();
+        assert_eq!(held.beta_at(w.iterations + 1), Some(0.2));
+        assert_eq!(
+            held.beta_at(0),
+            Some(w.beta),
+            "the warm start itself is unchanged"
+        );
+        let higher = crate::preset::WarmStart {
+            beta_floor: 0.5,
+            ..w.clone()
+        };
+        let kept = task_warm_start(Some(&higher), &task).unwrap().unwrap();
+        assert_eq!(kept.beta_at(w.iterations + 1), Some(0.5));
+        assert!(task_warm_start(None, &task).unwrap().is_none());
+        task.imitation_floor = w.beta + 0.5;
+        let e = task_warm_start(Some(w), &task).unwrap_err().to_string();
+        assert!(e.contains("imitation_floor"), "{e}");
+    }
 }
