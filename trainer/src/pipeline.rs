@@ -29,7 +29,10 @@ pub const SELECTOR_LR: f64 = 3e-4;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PipelineSizes {
-    pub skill_iterations: u64,
+    /// The two phase-1 skills: their references and rewards learn at different speeds (README, "Where learning
+    /// stands").
+    pub standup_iterations: u64,
+    pub selfright_iterations: u64,
     pub selector_iterations: u64,
     /// ARS, ImitationNet, SingleNet and the ablations.
     pub student_iterations: u64,
@@ -53,7 +56,8 @@ pub struct PipelineSizes {
 
 impl PipelineSizes {
     pub fn validate(&self) -> Result<(), String> {
-        if self.skill_iterations == 0
+        if self.standup_iterations == 0
+            || self.selfright_iterations == 0
             || self.selector_iterations == 0
             || self.student_iterations == 0
         {
@@ -121,13 +125,13 @@ pub fn plan(sizes: &PipelineSizes) -> Vec<PlannedStage> {
             "standup".into(),
             StageKind::Skill { task: "standup" },
             first,
-            sizes.skill_iterations,
+            sizes.standup_iterations,
         ),
         stage(
             "selfright".into(),
             StageKind::Skill { task: "selfright" },
             first,
-            sizes.skill_iterations,
+            sizes.selfright_iterations,
         ),
         stage(
             "selector".into(),
@@ -364,7 +368,8 @@ mod tests {
 
     fn sizes() -> PipelineSizes {
         PipelineSizes {
-            skill_iterations: 3,
+            standup_iterations: 3,
+            selfright_iterations: 3,
             selector_iterations: 2,
             student_iterations: 4,
             seeds: vec![1, 2, 3],
