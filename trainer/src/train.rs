@@ -398,7 +398,6 @@ pub fn run_stage(
     Ok(summary)
 }
 
-/// The scripted reference of `task`'s warm start, as a teacher.
 /// The preset's warm start with the task's `imitation_floor` under β (the higher floor wins).
 fn task_warm_start(
     warm_start: Option<&crate::preset::WarmStart>,
@@ -417,6 +416,7 @@ fn task_warm_start(
     }
 }
 
+/// The scripted reference of `task`'s warm start, as a teacher.
 fn warm_start_teacher(
     task: &TaskConfig,
     robot: &Robot,
