@@ -207,6 +207,42 @@ fn hot_swap_under_load_rollback_and_a_rejected_policy() {
 }
 
 #[test]
+fn the_acting_policy_is_named_as_soon_as_a_swap_returns() {
+    // The control thread replies to a swap before it publishes that tick's snapshot, which names the acting slot:
+    // asked at once, the handle must not name the policy it just left (a canary's rollback once reported it).
+    let (rt, h) = Runtime::spawn(
+        sim_backend(),
+        Some(("a".into(), tame_policy(1))),
+        RuntimeConfig::default(),
+    )
+    .unwrap();
+    // Busy threads beside it, so that the control thread is preempted between its reply and its snapshot.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let spinners: Vec<_> = (0..4)
+        .map(|_| {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    std::hint::spin_loop();
+                }
+            })
+        })
+        .collect();
+    for i in 0..200u64 {
+        let id = format!("p{i}");
+        h.stage_policy(id.clone(), tame_policy(2 + i), T).unwrap();
+        assert_eq!(h.policy_id(), id, "right after staging {id}");
+        h.rollback_policy(T).unwrap();
+        assert_eq!(h.policy_id(), "a", "right after rolling {id} back");
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    for s in spinners {
+        s.join().unwrap();
+    }
+    rt.shutdown().unwrap();
+}
+
+#[test]
 fn disturbances_need_a_simulator() {
     let (_rt, h) = Runtime::spawn(
         Box::new(FakeHardware::new()),

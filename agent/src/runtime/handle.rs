@@ -101,7 +101,9 @@ impl RuntimeHandle {
             }
             std::thread::sleep(POLL);
         }
-        self.wait_reply(req, deadline)
+        let applied = self.wait_reply(req, deadline)?;
+        self.settle(&applied, deadline);
+        Ok(applied)
     }
 
     /// Makes the previous policy the acting one again (at a tick boundary).
@@ -115,7 +117,20 @@ impl RuntimeHandle {
                 req: RtRequest::Rollback,
             })
             .map_err(|_| Refusal::Timeout)?;
-        self.wait_reply(id, deadline)
+        let applied = self.wait_reply(id, deadline)?;
+        self.settle(&applied, deadline);
+        Ok(applied)
+    }
+
+    /// Waits for the snapshot of the tick that applied a swap: the control thread replies before it publishes
+    /// that tick, and [`Self::policy_id`] reads the acting slot from the snapshot (without this, a caller that
+    /// asks right after a rollback could be told the policy it just left). At most one tick; a stopped thread or
+    /// the deadline end the wait, the swap itself stands.
+    fn settle(&self, applied: &Applied, deadline: Instant) {
+        while self.snapshot().tick < applied.tick && self.is_running() && Instant::now() < deadline
+        {
+            std::thread::sleep(POLL);
+        }
     }
 
     /// Id of the acting policy ("" when none).
