@@ -86,8 +86,9 @@ impl Balance {
 }
 
 /// [`pose_tracker`] whose target posture, crouched by `balance`'s offsets, leans the legs against the tilt:
-/// q* + crouch + (k_roll·g_y at each scapula, −k_pitch·g_x at each hip). A posture held with the legs fixed in the body frame topples once the centre of mass
-/// leaves the ±0.22 m stance (≈ 20° of roll at 0.6 m); legs kept under the body in the world do not.
+/// q* + crouch + (k_roll·g_y at each scapula, −k_pitch·g_x at each hip). A posture held with the legs fixed in the
+/// body frame topples once the centre of mass leaves the ±0.22 m stance (≈ 20° of roll at 0.6 m); legs kept under
+/// the body in the world do not.
 pub fn balance_tracker(
     name: &str,
     posture: &[f32; NUM_JOINTS],
