@@ -172,7 +172,14 @@ pub fn plan(sizes: &PipelineSizes) -> Vec<PlannedStage> {
 /// What the bin shows while the pipeline runs.
 pub trait Observer {
     fn stage_started(&mut self, index: usize, count: usize, stage: &PlannedStage, resumed: bool);
-    fn stage_skipped(&mut self, index: usize, count: usize, stage: &PlannedStage);
+    /// `differs` says how the finished stage departs from the plan (see [`reuse_note`]); none when it matches.
+    fn stage_skipped(
+        &mut self,
+        index: usize,
+        count: usize,
+        stage: &PlannedStage,
+        differs: Option<&str>,
+    );
     fn iteration(&mut self, progress: &Progress);
 }
 
@@ -238,7 +245,8 @@ pub fn run_pipeline(
     for (index, planned) in stages.iter().enumerate() {
         let dir = out.join(&planned.name);
         if let Some(summary) = read_summary(&dir) {
-            observer.stage_skipped(index, stages.len(), planned);
+            let note = reuse_note(planned, &summary, preset_label);
+            observer.stage_skipped(index, stages.len(), planned, note.as_deref());
             record.stages.push(stage_record(planned, Some(summary)));
             continue;
         }
@@ -255,6 +263,30 @@ pub fn run_pipeline(
     record.complete = true;
     write_record(out, &record)?;
     Ok(record)
+}
+
+/// How a finished stage found in the output departs from the plan: other iterations, seed or preset. Such a stage is
+/// still reused — placing trained skills as stages is how a pipeline starts from them (`policies/README.md`) — but
+/// the operator is told, so that a directory left by another preset is not taken for this one's run.
+pub fn reuse_note(
+    planned: &PlannedStage,
+    done: &TrainSummary,
+    preset_label: &str,
+) -> Option<String> {
+    let mut differs = Vec::new();
+    if done.iterations != planned.iterations {
+        differs.push(format!(
+            "{} iterations, not the plan's {}",
+            done.iterations, planned.iterations
+        ));
+    }
+    if done.seed != planned.seed {
+        differs.push(format!("seed {}, not {}", done.seed, planned.seed));
+    }
+    if done.preset != preset_label {
+        differs.push(format!("preset {:?}, not {preset_label:?}", done.preset));
+    }
+    (!differs.is_empty()).then(|| differs.join("; "))
 }
 
 fn stage_record(planned: &PlannedStage, summary: Option<TrainSummary>) -> StageRecord {
@@ -378,6 +410,33 @@ mod tests {
             student_learning_rate: None,
             student_final_learning_rate: None,
         }
+    }
+
+    #[test]
+    fn a_finished_stage_from_another_plan_is_named_with_how_it_differs() {
+        let planned = &plan(&sizes())[1];
+        let done = |iterations, seed, preset: &str| TrainSummary {
+            task: "selfright".into(),
+            preset: preset.into(),
+            seed,
+            iterations,
+            samples: 0,
+            wall_s: 0.0,
+            collect_s: 0.0,
+            sim_s: 0.0,
+            update_s: 0.0,
+            stopped_early: false,
+            policy: None,
+            eval: None,
+        };
+        assert_eq!(reuse_note(planned, &done(3, 1, "tiny"), "tiny"), None);
+        let note = reuse_note(planned, &done(28500, 2, "cpu"), "tiny").unwrap();
+        assert!(
+            note.contains("28500 iterations, not the plan's 3"),
+            "{note}"
+        );
+        assert!(note.contains("seed 2, not 1"), "{note}");
+        assert!(note.contains(r#"preset "cpu", not "tiny""#), "{note}");
     }
 
     #[test]

@@ -31,7 +31,8 @@ impl Observer for Seen {
             }
         }
     }
-    fn stage_skipped(&mut self, _: usize, _: usize, stage: &PlannedStage) {
+    fn stage_skipped(&mut self, _: usize, _: usize, stage: &PlannedStage, differs: Option<&str>) {
+        assert_eq!(differs, None, "{} was made by this plan", stage.name);
         self.skipped.push(stage.name.clone());
     }
     fn iteration(&mut self, _: &Progress) {

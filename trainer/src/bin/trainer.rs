@@ -645,12 +645,21 @@ impl trainer::pipeline::Observer for StageBars {
         index: usize,
         count: usize,
         stage: &trainer::pipeline::PlannedStage,
+        differs: Option<&str>,
     ) {
-        println!(
-            "[{}/{count}] {}: done earlier, skipped",
-            index + 1,
-            stage.name
-        );
+        self.finish();
+        match differs {
+            None => println!(
+                "[{}/{count}] {}: done earlier, skipped",
+                index + 1,
+                stage.name
+            ),
+            Some(how) => println!(
+                "[{}/{count}] {}: done earlier, reused as it is ({how})",
+                index + 1,
+                stage.name
+            ),
+        }
     }
 
     fn iteration(&mut self, p: &trainer::train::Progress) {
