@@ -447,8 +447,8 @@ fn the_shipped_ars_policy_recovers_from_repeated_drops() {
         [std::f32::consts::PI, 0.0, 0.0],
     ];
     let window = (5.0 / DT) as u64;
-    // 84 % of these drops recover in the runtime (12 runs of 10: 7–10 each); 30 drops with at least 18 keep a chance
-    // failure near 1e-4 while a policy that stands half as often fails.
+    // 99 % of these drops recover in the runtime (8 runs of 30: 29–30 each; the ARS shipped before, 84 %); 30 drops
+    // with at least 18 keep a chance failure far below 1e-4 while a policy that stands half as often fails.
     let (mut recovered, drops) = (0, 3 * starts.len());
     for rpy in starts.into_iter().cycle().take(drops) {
         let dropped = h
