@@ -143,9 +143,46 @@ impl ModuleMapper for LoadParams<'_> {
     }
 }
 
+/// The complete checkpoint at `dir`: `dir` itself, or `dir.old` when a save was killed between its two renames.
+fn complete_checkpoint(dir: &Path) -> PathBuf {
+    let old = dir.with_extension("old");
+    if !dir.exists() && old.exists() {
+        old
+    } else {
+        dir.to_path_buf()
+    }
+}
+
+/// Whether a checkpoint saved by [`Ppo::save_checkpoint`] is at `dir` (a half-written `dir.new` does not count).
+pub fn checkpoint_exists(dir: &Path) -> bool {
+    complete_checkpoint(dir).exists()
+}
+
 impl Ppo {
-    /// Writes the checkpoint into `dir` (created if missing; existing files are replaced).
+    /// Writes the checkpoint into `dir`, replacing the one there as a whole: the files go to `dir.new` first and
+    /// the directories are swapped by two renames, so a kill at any point leaves one complete checkpoint (`dir`, or
+    /// `dir.old` between the renames, which [`checkpoint_exists`] and the loaders fall back on).
     pub fn save_checkpoint(&self, dir: &Path) -> Result<(), CheckpointError> {
+        let staging = dir.with_extension("new");
+        if staging.exists() {
+            fs::remove_dir_all(&staging).map_err(io(&staging))?;
+        }
+        self.write_checkpoint_files(&staging)?;
+        let old = dir.with_extension("old");
+        if dir.exists() {
+            if old.exists() {
+                fs::remove_dir_all(&old).map_err(io(&old))?;
+            }
+            fs::rename(dir, &old).map_err(io(dir))?;
+        }
+        fs::rename(&staging, dir).map_err(io(&staging))?;
+        if old.exists() {
+            fs::remove_dir_all(&old).map_err(io(&old))?;
+        }
+        Ok(())
+    }
+
+    fn write_checkpoint_files(&self, dir: &Path) -> Result<(), CheckpointError> {
         fs::create_dir_all(dir).map_err(io(dir))?;
         let mut collect = CollectParams::default();
         self.model.visit(&mut collect);
@@ -202,6 +239,7 @@ impl Ppo {
         dir: &Path,
         backend: crate::backend::BackendKind,
     ) -> Result<Ppo, CheckpointError> {
+        let dir = &complete_checkpoint(dir);
         let path = dir.join(MANIFEST);
         let text = fs::read(&path).map_err(io(&path))?;
         let m: Manifest =
@@ -330,6 +368,48 @@ mod tests {
             ppo.update().expect("update");
         }
         (ppo, env)
+    }
+
+    #[test]
+    fn a_save_killed_at_any_point_leaves_one_complete_checkpoint() {
+        let (mut ppo, mut env) = trained();
+        let dir = temp_dir("torn").join("checkpoint");
+        let _ = fs::remove_dir_all(dir.with_extension("new"));
+        let _ = fs::remove_dir_all(dir.with_extension("old"));
+        ppo.save_checkpoint(&dir).expect("save");
+        let first = ppo.iteration();
+        ppo.collect(&mut env).expect("collect");
+        ppo.update().expect("update");
+        assert!(ppo.iteration() > first);
+
+        // Killed while writing the new files: `checkpoint.new` is half there, `checkpoint` untouched.
+        fs::create_dir_all(dir.with_extension("new")).unwrap();
+        fs::write(dir.with_extension("new").join(MANIFEST), b"{\"form").unwrap();
+        assert_eq!(Ppo::load_checkpoint(&dir).expect("load").iteration(), first);
+        // The next save clears it and replaces the checkpoint as a whole.
+        ppo.save_checkpoint(&dir).expect("save");
+        assert!(!dir.with_extension("new").exists() && !dir.with_extension("old").exists());
+        assert_eq!(
+            Ppo::load_checkpoint(&dir).expect("load").iteration(),
+            ppo.iteration()
+        );
+
+        // Killed between the two renames: only `checkpoint.old` is complete.
+        fs::rename(&dir, dir.with_extension("old")).unwrap();
+        assert!(checkpoint_exists(&dir));
+        assert_eq!(
+            Ppo::load_checkpoint(&dir).expect("load").iteration(),
+            ppo.iteration()
+        );
+        ppo.save_checkpoint(&dir).expect("save after the torn one");
+        assert!(dir.exists() && !dir.with_extension("old").exists());
+
+        fs::remove_dir_all(&dir).unwrap();
+        fs::create_dir_all(dir.with_extension("new")).unwrap();
+        assert!(
+            !checkpoint_exists(&dir),
+            "a half-written checkpoint.new alone does not count"
+        );
     }
 
     #[test]

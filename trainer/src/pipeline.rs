@@ -304,7 +304,8 @@ fn write_record(out: &Path, record: &PipelineRecord) -> Result<(), TrainError> {
         path: path.clone(),
         source: std::io::Error::other(e),
     })?;
-    std::fs::write(&path, text).map_err(|source| TrainError::Io { path, source })
+    crate::train::write_atomic(&path, text.as_bytes())
+        .map_err(|source| TrainError::Io { path, source })
 }
 
 /// The resolved run of one planned stage.
@@ -385,7 +386,7 @@ fn build_stage(
         preset_label: preset_label.to_string(),
         seed: planned.seed,
         out: dir.to_path_buf(),
-        resume: crate::train::checkpoint_dir(dir).exists(),
+        resume: crate::checkpoint::checkpoint_exists(&crate::train::checkpoint_dir(dir)),
         iterations: Some(planned.iterations),
         robot: robot.clone(),
         eval_episodes: sizes.eval_episodes,

@@ -217,12 +217,12 @@ pub fn run_stage(
     std::fs::create_dir_all(out).map_err(io(out))?;
     let ckpt = checkpoint_dir(out);
     let mut ppo = if args.resume {
-        if !ckpt.exists() {
+        if !crate::checkpoint::checkpoint_exists(&ckpt) {
             return Err(TrainError::NothingToResume(out.clone()));
         }
         Ppo::load_checkpoint(&ckpt)?
     } else {
-        if ckpt.exists() {
+        if crate::checkpoint::checkpoint_exists(&ckpt) {
             return Err(TrainError::Exists(out.clone()));
         }
         // The selector's action is one index, a skill's the 12 joint actions.
@@ -394,8 +394,18 @@ pub fn run_stage(
         path: path.clone(),
         source: std::io::Error::other(e),
     })?;
-    std::fs::write(&path, text).map_err(io(&path))?;
+    write_atomic(&path, text.as_bytes()).map_err(io(&path))?;
     Ok(summary)
+}
+
+/// Writes `path` through `<path>.tmp` and a rename: `summary.json` marks a stage done, so a kill mid-write must
+/// leave no half file behind.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)
 }
 
 /// The preset's warm start with the task's `imitation_floor` under β (the higher floor wins).
