@@ -8,6 +8,7 @@
 //! [`link`] is what the node needs from a runtime ([`runtime_link`] adapts the real one, [`fake_link`] fakes it for
 //! tests); [`node`] serves a robot over Zenoh and [`client`] talks to robots.
 
+pub mod atomic_file;
 pub mod fake_link;
 pub mod lease;
 pub mod link;

@@ -304,8 +304,10 @@ fn write_record(out: &Path, record: &PipelineRecord) -> Result<(), TrainError> {
         path: path.clone(),
         source: std::io::Error::other(e),
     })?;
-    crate::train::write_atomic(&path, text.as_bytes())
-        .map_err(|source| TrainError::Io { path, source })
+    agent::atomic_file::write(&path, text.as_bytes()).map_err(|e| TrainError::Io {
+        path: e.path,
+        source: e.source,
+    })
 }
 
 /// The resolved run of one planned stage.

@@ -394,18 +394,12 @@ pub fn run_stage(
         path: path.clone(),
         source: std::io::Error::other(e),
     })?;
-    write_atomic(&path, text.as_bytes()).map_err(io(&path))?;
+    // `summary.json` marks a stage done: a kill mid-write must leave no half file behind.
+    agent::atomic_file::write(&path, text.as_bytes()).map_err(|e| TrainError::Io {
+        path: e.path,
+        source: e.source,
+    })?;
     Ok(summary)
-}
-
-/// Writes `path` through `<path>.tmp` and a rename: `summary.json` marks a stage done, so a kill mid-write must
-/// leave no half file behind.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path)
 }
 
 /// The preset's warm start with the task's `imitation_floor` under β (the higher floor wins).

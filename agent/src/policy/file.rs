@@ -103,22 +103,13 @@ impl PolicyFile {
         PolicyFile::from_bytes(&bytes, expect)
     }
 
-    /// Writes atomically: to `<path>.tmp`, then renamed over `path`, so a reader never sees half a file.
+    /// Writes atomically ([`crate::atomic_file`]), so a reader never sees half a file.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), PolicyError> {
-        let path = path.as_ref();
         let bytes = self.to_bytes()?;
-        let mut tmp = path.as_os_str().to_owned();
-        tmp.push(".tmp");
-        let tmp = std::path::PathBuf::from(tmp);
-        std::fs::write(&tmp, &bytes).map_err(|source| PolicyError::Io {
-            action: "write",
-            path: tmp.clone(),
-            source,
-        })?;
-        std::fs::rename(&tmp, path).map_err(|source| PolicyError::Io {
-            action: "rename into place",
-            path: path.to_path_buf(),
-            source,
+        crate::atomic_file::write(path.as_ref(), &bytes).map_err(|e| PolicyError::Io {
+            action: e.action,
+            path: e.path,
+            source: e.source,
         })
     }
 
