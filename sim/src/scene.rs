@@ -55,7 +55,7 @@ pub fn scene_of(world: &World) -> Scene {
         }
     }
     let ground = match world.terrain() {
-        Terrain::Flat => Some(0.0),
+        Terrain::Flat | Terrain::Plane => Some(0.0),
         stairs => {
             for (c, h) in stairs.boxes() {
                 items.push(Item {

@@ -1,4 +1,4 @@
-//! The ground the robot falls on: a flat plane, or stairs of a given rise and tread placed from a seed.
+//! The ground the robot falls on: a flat slab, or stairs of a given rise and tread placed from a seed.
 
 use rand::{Rng, SeedableRng};
 use rapier3d::prelude::*;
@@ -10,11 +10,17 @@ const STAIR_STEPS: i32 = 12;
 const STAIR_HALF_WIDTH: f32 = 10.0;
 /// How far the first and last step extend flat beyond the stairs (m).
 const STAIR_RUNOUT: f32 = 20.0;
+/// Half the side of the flat ground (m): far more than a fall, a kick or a day of pushes carries the robot.
+const FLAT_HALF_SIDE: f32 = 100.0;
+/// Thickness of the flat ground slab (m), its top at z = 0.
+const FLAT_THICKNESS: f32 = 2.0;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum TerrainConfig {
     Flat,
+    /// Flat too, as rapier's infinite half-space: ≈ 10 % slower a step than `flat` (see `Terrain::Plane`).
+    Plane,
     /// A straight staircase along x. The seed picks where the step edges fall under the start and whether it rises
     /// toward +x or −x.
     Stairs {
@@ -26,7 +32,7 @@ pub enum TerrainConfig {
 impl TerrainConfig {
     pub fn validate(&self) -> Result<(), String> {
         match *self {
-            TerrainConfig::Flat => Ok(()),
+            TerrainConfig::Flat | TerrainConfig::Plane => Ok(()),
             TerrainConfig::Stairs { rise, tread } => {
                 if !(rise.is_finite() && (0.0..=0.5).contains(&rise)) {
                     return Err(format!("stairs rise must be in [0, 0.5] m, got {rise}"));
@@ -43,7 +49,11 @@ impl TerrainConfig {
 /// A terrain instance: its analytic height field and the colliders that realise it.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Terrain {
+    /// Flat ground, z = 0: a 200 m × 200 m slab.
     Flat,
+    /// Flat ground, z = 0, as rapier's half-space: unbounded, but its infinite AABB pairs it with every robot
+    /// collider in the broad phase. The ground of the physics before the slab (`sim/tests/rapier_patch.rs`).
+    Plane,
     Stairs {
         rise: f32,
         tread: f32,
@@ -58,6 +68,7 @@ impl Terrain {
     pub fn new(config: &TerrainConfig, seed: u64) -> Self {
         match *config {
             TerrainConfig::Flat => Terrain::Flat,
+            TerrainConfig::Plane => Terrain::Plane,
             TerrainConfig::Stairs { rise, tread } => {
                 let mut rng = rand::rngs::StdRng::seed_from_u64(seed ^ 0x5EED_57A1);
                 Terrain::Stairs {
@@ -79,7 +90,7 @@ impl Terrain {
     /// Terrain height (m) at a horizontal position.
     pub fn height_at(&self, x: f32, _y: f32) -> f32 {
         match *self {
-            Terrain::Flat => 0.0,
+            Terrain::Flat | Terrain::Plane => 0.0,
             Terrain::Stairs {
                 rise,
                 tread,
@@ -93,6 +104,15 @@ impl Terrain {
     pub fn insert(&self, colliders: &mut ColliderSet, friction: f32) {
         match *self {
             Terrain::Flat => {
+                // A thick slab, not a half-space: the half-space's infinite AABB pairs it with every robot collider
+                // in the broad phase, so every link ran the narrow phase every step (≈ 10 % of a step).
+                colliders.insert(
+                    ColliderBuilder::cuboid(FLAT_HALF_SIDE, FLAT_HALF_SIDE, 0.5 * FLAT_THICKNESS)
+                        .translation(Vector::new(0.0, 0.0, -0.5 * FLAT_THICKNESS))
+                        .friction(friction),
+                );
+            }
+            Terrain::Plane => {
                 colliders.insert(
                     ColliderBuilder::new(SharedShape::halfspace(Vector::Z)).friction(friction),
                 );
@@ -133,6 +153,9 @@ impl Terrain {
 
     /// Boxes (centre, half extents) for drawing; the flat ground is drawn as a plane instead.
     pub fn boxes(&self) -> Vec<([f32; 3], [f32; 3])> {
+        if matches!(self, Terrain::Flat | Terrain::Plane) {
+            return Vec::new();
+        }
         let mut set = ColliderSet::new();
         self.insert(&mut set, 1.0);
         set.iter()
@@ -155,6 +178,31 @@ mod tests {
     #[test]
     fn flat_is_zero_everywhere() {
         assert_eq!(Terrain::Flat.height_at(3.0, -2.0), 0.0);
+    }
+
+    /// Both flat grounds put their surface at z = 0 over the whole area a robot can reach, and neither is drawn
+    /// as boxes.
+    #[test]
+    fn the_slab_and_the_plane_are_the_same_surface() {
+        for t in [Terrain::Flat, Terrain::Plane] {
+            let mut set = ColliderSet::new();
+            t.insert(&mut set, 0.8);
+            assert_eq!(set.len(), 1);
+            let (_, c) = set.iter().next().unwrap();
+            assert_eq!(c.friction(), 0.8);
+            for (x, y) in [(0.0, 0.0), (-95.0, 40.0), (99.0, -99.0)] {
+                let ray = Ray::new(Vector::new(x, y, 5.0), -Vector::Z);
+                let toi = c.shape().cast_ray(c.position(), &ray, 100.0, true);
+                assert!(
+                    toi.is_some_and(|t| (t - 5.0).abs() < 1e-4),
+                    "{t:?} at ({x}, {y}): {toi:?}"
+                );
+            }
+            assert!(t.boxes().is_empty());
+            assert_eq!(t.height_at(-50.0, 7.0), 0.0);
+        }
+        let plane: TerrainConfig = serde_json::from_str(r#"{"kind": "plane"}"#).unwrap();
+        assert_eq!(Terrain::new(&plane, 1), Terrain::Plane);
     }
 
     #[test]

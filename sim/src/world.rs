@@ -18,6 +18,10 @@ pub struct PhysicsParams {
     pub pgs_iterations: usize,
     /// Contact prediction distance (m).
     pub prediction_distance: f32,
+    /// Coriolis, centripetal and gyroscopic forces in the mass matrix of the free-motion solve (rapier's
+    /// semi-implicit default) instead of as explicit forces (MuJoCo's Euler integrator; joint damping and
+    /// armature stay implicit either way).
+    pub implicit_coriolis: bool,
 }
 
 impl Default for PhysicsParams {
@@ -27,6 +31,7 @@ impl Default for PhysicsParams {
             solver_iterations: 1,
             pgs_iterations: 1,
             prediction_distance: 0.005,
+            implicit_coriolis: false,
         }
     }
 }
@@ -187,6 +192,7 @@ impl World {
             .multibody_joints
             .get_mut(first_joint)
             .expect("the handle was just inserted");
+        mb.set_implicit_coriolis(physics.implicit_coriolis);
         // Take the root pose from the base body; this also settles the free root's 6 DoFs in the dof vectors.
         mb.forward_kinematics(&pw.bodies, true);
         let mut joint_link = [0; NUM_JOINTS];

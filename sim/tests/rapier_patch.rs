@@ -8,6 +8,9 @@
 //! velocities, after 2 s 5.4e-7 and 7.5e-5 rad/s. So `patched` is checked to about ten times the rounding drift
 //! (0.25 s: 1e-5 / 1e-4, 2 s: 1e-4 / 1e-3), which any change to the dynamics themselves exceeds, and `unpatched`
 //! keeps the tolerances it had.
+//!
+//! Both are recorded with rapier's semi-implicit Coriolis forces on its half-space ground (`rapier_setup`); the sim's
+//! defaults (explicit Coriolis forces, patch 11, on a slab) are other dynamics, pinned by `sim_defaults_are_pinned`.
 
 use sim::{BodyParams, PhysicsParams, Pose, Robot, Rotation, Terrain, Vector, World, NUM_JOINTS};
 use std::sync::Arc;
@@ -33,14 +36,23 @@ fn targets(standing: &[f32; NUM_JOINTS], seed: &mut u64) -> [f32; NUM_JOINTS] {
     t
 }
 
+/// What the figures of the crates.io release were recorded with: its semi-implicit Coriolis forces, its half-space.
+fn rapier_setup() -> (Terrain, PhysicsParams) {
+    let physics = PhysicsParams {
+        implicit_coriolis: true,
+        ..PhysicsParams::default()
+    };
+    (Terrain::Plane, physics)
+}
+
 /// Drops the robot upside down from 0.7 m and drives it with fresh random targets every 0.25 s for `steps` steps.
-fn run(steps: usize) -> Final {
+fn run(steps: usize, (terrain, physics): (Terrain, PhysicsParams)) -> Final {
     let robot = Arc::new(Robot::aidin8().unwrap());
     let standing = *robot.standing();
     let mut w = World::new(
         robot,
-        Terrain::Flat,
-        &PhysicsParams::default(),
+        terrain,
+        &physics,
         BodyParams::default(),
         Pose::from_parts(
             Vector::new(0.0, 0.0, 0.7),
@@ -150,7 +162,7 @@ fn short_drop_matches_unpatched_rapier() {
             0.041440666,
         ],
     };
-    let got = run(100);
+    let got = run(100, rapier_setup());
     check(&got, &patched, 1e-5, 1e-4);
     check(&got, &unpatched, 1e-4, 1e-3);
 }
@@ -202,7 +214,47 @@ fn two_second_drop_matches_unpatched_rapier() {
             -4.3864803, -1.2880741, -2.9215548, -2.6582468, -0.5750448,
         ],
     };
-    let got = run(800);
+    let got = run(800, rapier_setup());
     check(&got, &patched, 1e-4, 1e-3);
     check(&got, &unpatched, 1e-3, 1e-2);
+}
+
+/// The sim's own defaults on the same 2 s scenario, recorded when they were chosen: any change to the dynamics
+/// (a rapier patch that is not a rounding, a new default) moves these far beyond the rounding tolerances.
+#[test]
+fn sim_defaults_are_pinned() {
+    let defaults = Final {
+        pos: [0.009580679, 0.06185131, 0.08840017],
+        quat: [-0.029857844, 0.9988062, -0.03857402, 0.0017010196],
+        q: [
+            0.517528,
+            0.82896566,
+            -0.8938741,
+            0.33946377,
+            0.92691,
+            -1.2345296,
+            0.23466419,
+            -0.47047818,
+            1.2518126,
+            0.4840557,
+            -0.18713781,
+            1.4325508,
+        ],
+        qd: [
+            -2.7029092,
+            0.31163153,
+            0.8799913,
+            -0.8216727,
+            1.3847951,
+            0.5073364,
+            0.6329926,
+            -4.0410123,
+            -1.3756126,
+            -3.822233,
+            -2.5675435,
+            -0.19503249,
+        ],
+    };
+    let got = run(800, (Terrain::Flat, PhysicsParams::default()));
+    check(&got, &defaults, 1e-4, 1e-3);
 }

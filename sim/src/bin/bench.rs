@@ -43,6 +43,7 @@ static GLOBAL: Counting = Counting;
 /// µs per physics step, final base height, and heap allocations per step.
 fn step_us(
     robot: &Arc<Robot>,
+    terrain: &Terrain,
     physics: &PhysicsParams,
     inverted: bool,
     steps: usize,
@@ -55,7 +56,7 @@ fn step_us(
     };
     let mut w = World::new(
         robot.clone(),
-        Terrain::Flat,
+        terrain.clone(),
         physics,
         BodyParams::default(),
         Pose::from_parts(Vector::new(0.0, 0.0, z), rot),
@@ -167,10 +168,11 @@ fn main() -> Result<()> {
             Some(s) => s.parse().with_context(|| format!("bad step count {s:?}"))?,
             None => 200_000,
         };
-        let (us, h, allocs) = step_us(&robot, &defaults, inverted, n);
+        let flat = Terrain::Flat;
+        let (us, h, allocs) = step_us(&robot, &flat, &defaults, inverted, n);
         // On a shared machine the fastest of several short runs is the steadier figure to compare builds by.
         let best = (0..10)
-            .map(|_| step_us(&robot, &defaults, inverted, 2000).0)
+            .map(|_| step_us(&robot, &flat, &defaults, inverted, 2000).0)
             .fold(f64::INFINITY, f64::min);
         println!(
             "{us:.2} µs/step (best of 10 × 2000: {best:.2}), {allocs:.2} allocations/step (height {h:.3} m)"
@@ -184,8 +186,9 @@ fn main() -> Result<()> {
             (f64::NAN, f64::NAN)
         }
     };
-    let (up, h_up, a_up) = step_us(&robot, &defaults, false, steps);
-    let (inv, h_inv, a_inv) = step_us(&robot, &defaults, true, steps);
+    let flat = Terrain::Flat;
+    let (up, h_up, a_up) = step_us(&robot, &flat, &defaults, false, steps);
+    let (inv, h_inv, a_inv) = step_us(&robot, &flat, &defaults, true, steps);
     println!(
         "one environment, dt = 1/400 s, {} solver iteration(s):",
         defaults.solver_iterations
@@ -201,7 +204,7 @@ fn main() -> Result<()> {
     println!("  heap allocations per step: {a_up:.2} standing, {a_inv:.2} lying");
 
     println!("levers (standing / lying µs per step, ratio to MuJoCo standing):");
-    for (name, p) in [
+    for (name, p, terrain) in [
         (
             "solver_iterations=2",
             PhysicsParams {
@@ -237,9 +240,23 @@ fn main() -> Result<()> {
                 ..defaults.clone()
             },
         ),
-    ] {
-        let (a, _, _) = step_us(&robot, &p, false, steps / 2);
-        let (b, _, _) = step_us(&robot, &p, true, steps / 2);
+        (
+            "implicit_coriolis=true (rapier default)",
+            PhysicsParams {
+                implicit_coriolis: true,
+                ..defaults.clone()
+            },
+        ),
+    ]
+    .into_iter()
+    .map(|(name, p)| (name, p, Terrain::Flat))
+    .chain([(
+        "terrain=plane (rapier half-space ground)",
+        defaults.clone(),
+        Terrain::Plane,
+    )]) {
+        let (a, _, _) = step_us(&robot, &terrain, &p, false, steps / 2);
+        let (b, _, _) = step_us(&robot, &terrain, &p, true, steps / 2);
         println!(
             "  {name:42} {a:7.2} / {b:7.2}   ratio {:.2} / {:.2}",
             a / mj_up,
