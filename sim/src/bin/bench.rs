@@ -179,27 +179,51 @@ fn main() -> Result<()> {
         );
         return Ok(());
     }
-    let (mj_up, mj_inv) = match mujoco_anchor() {
-        Ok(v) => v,
-        Err(e) => {
-            eprintln!("MuJoCo anchor unavailable ({e:#}); ratios will be NaN");
-            (f64::NAN, f64::NAN)
-        }
-    };
+    // Rounds of (anchor, rapier standing, rapier lying) back to back, so that each ratio is from the same minute; on
+    // a shared machine the fastest round of each is the steadier figure, the per-round ratios show the spread.
+    const ROUNDS: usize = 3;
     let flat = Terrain::Flat;
-    let (up, h_up, a_up) = step_us(&robot, &flat, &defaults, false, steps);
-    let (inv, h_inv, a_inv) = step_us(&robot, &flat, &defaults, true, steps);
+    let (mut up, mut inv, mut mj_up, mut mj_inv) =
+        (f64::INFINITY, f64::INFINITY, f64::NAN, f64::NAN);
+    let (mut h_up, mut h_inv, mut a_up, mut a_inv) = (0.0, 0.0, 0.0, 0.0);
+    let mut ratios = Vec::new();
+    for _ in 0..ROUNDS {
+        let (m_up, m_inv) = match mujoco_anchor() {
+            Ok(v) => v,
+            Err(e) => {
+                eprintln!("MuJoCo anchor unavailable ({e:#}); ratios will be NaN");
+                (f64::NAN, f64::NAN)
+            }
+        };
+        let (u, h, a) = step_us(&robot, &flat, &defaults, false, steps);
+        (h_up, a_up) = (h, a);
+        let (i, h, a) = step_us(&robot, &flat, &defaults, true, steps);
+        (h_inv, a_inv) = (h, a);
+        ratios.push((u / m_up, i / m_inv));
+        up = up.min(u);
+        inv = inv.min(i);
+        mj_up = mj_up.min(m_up);
+        mj_inv = mj_inv.min(m_inv);
+    }
+    let range = |f: fn(&(f64, f64)) -> f64| {
+        let v: Vec<f64> = ratios.iter().map(f).collect();
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        format!("{lo:.2}–{hi:.2}")
+    };
     println!(
-        "one environment, dt = 1/400 s, {} solver iteration(s):",
+        "one environment, dt = 1/400 s, {} solver iteration(s), fastest of {ROUNDS} rounds of {steps} steps:",
         defaults.solver_iterations
     );
     println!(
-        "  standing: {up:7.2} µs/step   MuJoCo {mj_up:6.2}   ratio {:.2}   (height {h_up:.3} m)",
-        up / mj_up
+        "  standing: {up:7.2} µs/step   MuJoCo {mj_up:6.2}   ratio {:.2}   per round {}   (height {h_up:.3} m)",
+        up / mj_up,
+        range(|r| r.0)
     );
     println!(
-        "  lying:    {inv:7.2} µs/step   MuJoCo {mj_inv:6.2}   ratio {:.2}   (height {h_inv:.3} m)",
-        inv / mj_inv
+        "  lying:    {inv:7.2} µs/step   MuJoCo {mj_inv:6.2}   ratio {:.2}   per round {}   (height {h_inv:.3} m)",
+        inv / mj_inv,
+        range(|r| r.1)
     );
     println!("  heap allocations per step: {a_up:.2} standing, {a_inv:.2} lying");
 
