@@ -114,6 +114,10 @@ pub struct World {
     joint_link: [usize; NUM_JOINTS],
     joint_dof: [usize; NUM_JOINTS],
     bodies: Vec<RigidBodyHandle>,
+    /// Index in `bodies` of each joint's child and parent link.
+    joint_body_index: [(usize, usize); NUM_JOINTS],
+    /// Per body: the sum of the joint torques on it this step (reused: `step` does not allocate).
+    torque_sums: Vec<Vector>,
     q_des: [f32; NUM_JOINTS],
     tau: [f32; NUM_JOINTS],
     qd_prev: [f32; NUM_JOINTS],
@@ -233,6 +237,15 @@ impl World {
         // Move the colliders to the posed links and find the initial contacts.
         pw.detect_collisions(&(), &());
         let multibody = first_joint;
+        let index_of = |h: RigidBodyHandle| {
+            bodies
+                .iter()
+                .position(|&b| b == h)
+                .expect("every joint link is a robot body")
+        };
+        let joint_body_index =
+            joint_bodies.map(|(child, parent, _)| (index_of(child), index_of(parent)));
+        let torque_sums = vec![Vector::ZERO; bodies.len()];
         Self {
             robot,
             terrain,
@@ -245,6 +258,8 @@ impl World {
             joint_link,
             joint_dof,
             bodies,
+            joint_body_index,
+            torque_sums,
             q_des: *q,
             tau: [0.0; NUM_JOINTS],
             qd_prev: [0.0; NUM_JOINTS],
@@ -324,19 +339,22 @@ impl World {
                 return Err(Fault::NonFinite);
             }
         }
-        for &h in &self.bodies {
+        // Equal and opposite torques on child and parent are exactly a generalised force on the joint. Summed per
+        // body first (in joint order, as adding them one by one would), so that each body is written once.
+        self.torque_sums.fill(Vector::ZERO);
+        for j in 0..NUM_JOINTS {
+            let (child, _, local_axis) = self.joint_bodies[j];
+            let (ci, pi) = self.joint_body_index[j];
+            let t = self.pw.bodies[child].rotation() * local_axis * self.tau[j];
+            self.torque_sums[ci] += t;
+            self.torque_sums[pi] += -t;
+        }
+        for (&h, &t) in self.bodies.iter().zip(&self.torque_sums) {
             if let Some(rb) = self.pw.bodies.get_mut(h) {
                 rb.reset_forces(false);
                 rb.reset_torques(false);
+                rb.add_torque(t, false);
             }
-        }
-        // Equal and opposite torques on child and parent are exactly a generalised force on the joint.
-        for j in 0..NUM_JOINTS {
-            let (child, parent, local_axis) = self.joint_bodies[j];
-            let axis = self.pw.bodies[child].rotation() * local_axis;
-            let t = axis * self.tau[j];
-            self.pw.bodies[child].add_torque(t, false);
-            self.pw.bodies[parent].add_torque(-t, false);
         }
         if let Some(f) = &mut self.force {
             let rb = &mut self.pw.bodies[self.base];
