@@ -219,40 +219,23 @@ fn two_second_drop_matches_unpatched_rapier() {
     check(&got, &unpatched, 1e-3, 1e-2);
 }
 
-/// The sim's own defaults on the same 2 s scenario, recorded when they were chosen: any change to the dynamics
-/// (a rapier patch that is not a rounding, a new default) moves these far beyond the rounding tolerances.
+/// The sim's own defaults on the same 2 s scenario: any change to the dynamics (a new default, a rapier patch that
+/// is not bitwise the same) moves these beyond the tolerances. With explicit Coriolis forces the scenario is more
+/// sensitive to rounding than with rapier's implicit ones: patch 19 (symmetric factorisation, another rounding)
+/// moved a joint velocity by 1.4e-2 rad/s after 2 s, so a change of rounding means re-recording these; the figures
+/// are those of patches 1–19.
 #[test]
 fn sim_defaults_are_pinned() {
     let defaults = Final {
-        pos: [0.009580679, 0.06185131, 0.08840017],
-        quat: [-0.029857844, 0.9988062, -0.03857402, 0.0017010196],
+        pos: [0.009537343, 0.06141542, 0.08851394],
+        quat: [-0.030116184, 0.99880767, -0.03834053, 0.0017501032],
         q: [
-            0.517528,
-            0.82896566,
-            -0.8938741,
-            0.33946377,
-            0.92691,
-            -1.2345296,
-            0.23466419,
-            -0.47047818,
-            1.2518126,
-            0.4840557,
-            -0.18713781,
-            1.4325508,
+            0.5176454, 0.8292285, -0.8937462, 0.33921853, 0.92678046, -1.2345058, 0.2339606,
+            -0.47002026, 1.2518421, 0.48394018, -0.18713458, 1.4325596,
         ],
         qd: [
-            -2.7029092,
-            0.31163153,
-            0.8799913,
-            -0.8216727,
-            1.3847951,
-            0.5073364,
-            0.6329926,
-            -4.0410123,
-            -1.3756126,
-            -3.822233,
-            -2.5675435,
-            -0.19503249,
+            -2.716797, 0.30906498, 0.86391634, -0.83708495, 1.387033, 0.5105587, 0.6249171,
+            -4.044724, -1.3738549, -3.830309, -2.5648031, -0.1997122,
         ],
     };
     let got = run(800, (Terrain::Flat, PhysicsParams::default()));
