@@ -104,8 +104,8 @@ fn rss_bytes() -> u64 {
         .map_or(0, |pages| pages * 4096)
 }
 
-/// MuJoCo's µs per step for (upright, inverted), from the anchor script.
-fn mujoco_anchor() -> Result<(f64, f64)> {
+/// MuJoCo's µs per step for (upright, inverted) over `steps` steps each, from the anchor script.
+fn mujoco_anchor(steps: usize) -> Result<(f64, f64)> {
     let urdf = Robot::shipped_dir().join("aidin8.urdf");
     // `../shared` beside the checkout; a worktree may sit deeper, so look upward from the crate.
     let rel = std::path::Path::new("shared/anchors/mujoco_step.py");
@@ -119,6 +119,7 @@ fn mujoco_anchor() -> Result<(f64, f64)> {
         .arg(&script)
         .arg(&urdf)
         .args(["--kp", "200", "--kd", "3", "--tau", "89.8", "--hz", "400"])
+        .args(["--steps", &steps.to_string()])
         .output()
         .with_context(|| format!("running {}", script.display()))?;
     if !out.status.success() {
@@ -181,23 +182,24 @@ fn main() -> Result<()> {
     }
     // Rounds of (anchor, rapier standing, rapier lying) back to back, so that each ratio is from the same minute; on
     // a shared machine the fastest round of each is the steadier figure, the per-round ratios show the spread.
-    const ROUNDS: usize = 3;
+    const ROUNDS: usize = 5;
+    let round_steps = steps;
     let flat = Terrain::Flat;
     let (mut up, mut inv, mut mj_up, mut mj_inv) =
         (f64::INFINITY, f64::INFINITY, f64::NAN, f64::NAN);
     let (mut h_up, mut h_inv, mut a_up, mut a_inv) = (0.0, 0.0, 0.0, 0.0);
     let mut ratios = Vec::new();
     for _ in 0..ROUNDS {
-        let (m_up, m_inv) = match mujoco_anchor() {
+        let (m_up, m_inv) = match mujoco_anchor(round_steps) {
             Ok(v) => v,
             Err(e) => {
                 eprintln!("MuJoCo anchor unavailable ({e:#}); ratios will be NaN");
                 (f64::NAN, f64::NAN)
             }
         };
-        let (u, h, a) = step_us(&robot, &flat, &defaults, false, steps);
+        let (u, h, a) = step_us(&robot, &flat, &defaults, false, round_steps);
         (h_up, a_up) = (h, a);
-        let (i, h, a) = step_us(&robot, &flat, &defaults, true, steps);
+        let (i, h, a) = step_us(&robot, &flat, &defaults, true, round_steps);
         (h_inv, a_inv) = (h, a);
         ratios.push((u / m_up, i / m_inv));
         up = up.min(u);
@@ -205,25 +207,26 @@ fn main() -> Result<()> {
         mj_up = mj_up.min(m_up);
         mj_inv = mj_inv.min(m_inv);
     }
-    let range = |f: fn(&(f64, f64)) -> f64| {
-        let v: Vec<f64> = ratios.iter().map(f).collect();
-        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        format!("{lo:.2}–{hi:.2}")
+    // The same-round ratios: median and range.
+    let spread = |f: fn(&(f64, f64)) -> f64| {
+        let mut v: Vec<f64> = ratios.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        format!("{:.2} ({:.2}–{:.2})", v[v.len() / 2], v[0], v[v.len() - 1])
     };
     println!(
-        "one environment, dt = 1/400 s, {} solver iteration(s), fastest of {ROUNDS} rounds of {steps} steps:",
+        "one environment, dt = 1/400 s, {} solver iteration(s); {ROUNDS} rounds of {round_steps} steps (anchor, \
+         standing, lying), fastest of each; same-round ratio median (range):",
         defaults.solver_iterations
     );
     println!(
-        "  standing: {up:7.2} µs/step   MuJoCo {mj_up:6.2}   ratio {:.2}   per round {}   (height {h_up:.3} m)",
+        "  standing: {up:7.2} µs/step   MuJoCo {mj_up:6.2}   ratio {:.2}   same-round {}   (height {h_up:.3} m)",
         up / mj_up,
-        range(|r| r.0)
+        spread(|r| r.0)
     );
     println!(
-        "  lying:    {inv:7.2} µs/step   MuJoCo {mj_inv:6.2}   ratio {:.2}   per round {}   (height {h_inv:.3} m)",
+        "  lying:    {inv:7.2} µs/step   MuJoCo {mj_inv:6.2}   ratio {:.2}   same-round {}   (height {h_inv:.3} m)",
         inv / mj_inv,
-        range(|r| r.1)
+        spread(|r| r.1)
     );
     println!("  heap allocations per step: {a_up:.2} standing, {a_inv:.2} lying");
 
