@@ -183,23 +183,22 @@ fn main() -> Result<()> {
     // Rounds of (anchor, rapier standing, rapier lying) back to back, so that each ratio is from the same minute; on
     // a shared machine the fastest round of each is the steadier figure, the per-round ratios show the spread.
     const ROUNDS: usize = 5;
-    let round_steps = steps;
     let flat = Terrain::Flat;
     let (mut up, mut inv, mut mj_up, mut mj_inv) =
         (f64::INFINITY, f64::INFINITY, f64::NAN, f64::NAN);
     let (mut h_up, mut h_inv, mut a_up, mut a_inv) = (0.0, 0.0, 0.0, 0.0);
     let mut ratios = Vec::new();
     for _ in 0..ROUNDS {
-        let (m_up, m_inv) = match mujoco_anchor(round_steps) {
+        let (m_up, m_inv) = match mujoco_anchor(steps) {
             Ok(v) => v,
             Err(e) => {
                 eprintln!("MuJoCo anchor unavailable ({e:#}); ratios will be NaN");
                 (f64::NAN, f64::NAN)
             }
         };
-        let (u, h, a) = step_us(&robot, &flat, &defaults, false, round_steps);
+        let (u, h, a) = step_us(&robot, &flat, &defaults, false, steps);
         (h_up, a_up) = (h, a);
-        let (i, h, a) = step_us(&robot, &flat, &defaults, true, round_steps);
+        let (i, h, a) = step_us(&robot, &flat, &defaults, true, steps);
         (h_inv, a_inv) = (h, a);
         ratios.push((u / m_up, i / m_inv));
         up = up.min(u);
@@ -214,7 +213,7 @@ fn main() -> Result<()> {
         format!("{:.2} ({:.2}–{:.2})", v[v.len() / 2], v[0], v[v.len() - 1])
     };
     println!(
-        "one environment, dt = 1/400 s, {} solver iteration(s); {ROUNDS} rounds of {round_steps} steps (anchor, \
+        "one environment, dt = 1/400 s, {} solver iteration(s); {ROUNDS} rounds of {steps} steps (anchor, \
          standing, lying), fastest of each; same-round ratio median (range):",
         defaults.solver_iterations
     );
