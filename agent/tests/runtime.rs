@@ -90,7 +90,13 @@ fn non_finite_policy_output_damps_with_an_event() {
     let s = wait_for(&h, "damp", |s| {
         s.mode == Mode::Damp && s.tick > applied.tick
     });
-    assert_eq!(s.q_des, s.state.q);
+    // Damp holds the joints where they are, inside the soft position limits (a knee resting on its limit may sit
+    // a few hundredths of a radian past it: rapier's limits are soft).
+    let (r, m) = (robot(), RuntimeConfig::default().limits.position_margin);
+    let held: Vec<f32> = (0..s.state.q.len())
+        .map(|j| s.state.q[j].clamp(r.lower[j] + m, r.upper[j] - m))
+        .collect();
+    assert_eq!(s.q_des.to_vec(), held);
     let ev = events(&h);
     let nf = ev
         .iter()
