@@ -97,6 +97,9 @@ struct ActiveForce {
 }
 
 const TAG_ROBOT: u128 = 1 << 64;
+/// A revolute joint's free axis, in rapier's spatial layout: its local AngX, coordinate 3.
+const JOINT_AXIS: usize = 3;
+
 /// Velocity above which a joint is taken to have blown up (rad/s): far above any motor's reach.
 const BLOW_UP_SPEED: f32 = 500.0;
 
@@ -108,21 +111,19 @@ pub struct World {
     pw: PhysicsWorld,
     multibody: MultibodyJointHandle,
     base: RigidBodyHandle,
-    /// Rigid body of each joint's child and parent link, and the joint axis in the child's frame.
-    joint_bodies: [(RigidBodyHandle, RigidBodyHandle, Vector); NUM_JOINTS],
+    /// Each joint's multibody-joint handle, for its torque.
+    joint_handle: [MultibodyJointHandle; NUM_JOINTS],
     /// Multibody link id (q) and generalised-velocity index (q̇) of each joint.
     joint_link: [usize; NUM_JOINTS],
     joint_dof: [usize; NUM_JOINTS],
     bodies: Vec<RigidBodyHandle>,
-    /// Index in `bodies` of each joint's child and parent link.
-    joint_body_index: [(usize, usize); NUM_JOINTS],
-    /// Per body: the sum of the joint torques on it this step (reused: `step` does not allocate).
-    torque_sums: Vec<Vector>,
     q_des: [f32; NUM_JOINTS],
     tau: [f32; NUM_JOINTS],
     qd_prev: [f32; NUM_JOINTS],
     qdd: [f32; NUM_JOINTS],
     force: Option<ActiveForce>,
+    /// Whether the base still carries the force of a kick (cleared the step after the kick ends).
+    base_forced: bool,
     time: f64,
 }
 
@@ -201,7 +202,7 @@ impl World {
         mb.forward_kinematics(&pw.bodies, true);
         let mut joint_link = [0; NUM_JOINTS];
         let mut joint_dof = [0; NUM_JOINTS];
-        let mut joint_bodies = [(base, base, Vector::X); NUM_JOINTS];
+        let mut joint_handle = [first_joint; NUM_JOINTS];
         let mut disp = vec![0.0; mb.ndofs()];
         for j in 0..NUM_JOINTS {
             let child = handles.links[robot.joint_links[j]].body;
@@ -209,17 +210,10 @@ impl World {
                 .links()
                 .find(|l| l.rigid_body_handle() == child)
                 .expect("every joint child is a multibody link");
-            let parent = mb
-                .link(link.parent_id().expect("a joint child has a parent"))
-                .expect("parent link exists")
-                .rigid_body_handle();
             joint_link[j] = link.link_id();
             joint_dof[j] = link.assembly_id();
-            joint_bodies[j] = (
-                child,
-                parent,
-                link.joint().data.local_frame2.rotation * Vector::X,
-            );
+            // rapier names a multibody joint by its child body.
+            joint_handle[j] = MultibodyJointHandle(child.0);
             disp[link.assembly_id()] = q[j];
         }
         let act = robot.actuators();
@@ -236,16 +230,13 @@ impl World {
         mb.update_rigid_bodies(&mut pw.bodies, true);
         // Move the colliders to the posed links and find the initial contacts.
         pw.detect_collisions(&(), &());
+        // The collision pass consumed the bodies' insertion changes without the island manager, so the first step
+        // would not find them awake. Marking them modified again hands them to it (the torques no longer do, each
+        // step, since they are joint forces).
+        for &h in &bodies {
+            let _ = pw.bodies.get_mut(h);
+        }
         let multibody = first_joint;
-        let index_of = |h: RigidBodyHandle| {
-            bodies
-                .iter()
-                .position(|&b| b == h)
-                .expect("every joint link is a robot body")
-        };
-        let joint_body_index =
-            joint_bodies.map(|(child, parent, _)| (index_of(child), index_of(parent)));
-        let torque_sums = vec![Vector::ZERO; bodies.len()];
         Self {
             robot,
             terrain,
@@ -254,17 +245,16 @@ impl World {
             pw,
             multibody,
             base,
-            joint_bodies,
+            joint_handle,
             joint_link,
             joint_dof,
             bodies,
-            joint_body_index,
-            torque_sums,
             q_des: *q,
             tau: [0.0; NUM_JOINTS],
             qd_prev: [0.0; NUM_JOINTS],
             qdd: [0.0; NUM_JOINTS],
             force: None,
+            base_forced: false,
             time: 0.0,
         }
     }
@@ -313,10 +303,9 @@ impl World {
         let mut q = [0.0; NUM_JOINTS];
         let mut qd = [0.0; NUM_JOINTS];
         for j in 0..NUM_JOINTS {
-            // A revolute joint's free axis is its local AngX, coordinate 3.
             q[j] = mb
                 .link(self.joint_link[j])
-                .map_or(0.0, |l| l.joint().coords()[3]);
+                .map_or(0.0, |l| l.joint().coords()[JOINT_AXIS]);
             qd[j] = v[self.joint_dof[j]];
         }
         (q, qd)
@@ -339,31 +328,30 @@ impl World {
                 return Err(Fault::NonFinite);
             }
         }
-        // Equal and opposite torques on child and parent are exactly a generalised force on the joint. Summed per
-        // body first (in joint order, as adding them one by one would), so that each body is written once.
-        self.torque_sums.fill(Vector::ZERO);
+        // The torque is the joint's generalised force (on its free axis, AngX), applied exactly to that DoF. It
+        // touches no rigid body, so rapier has no user change to process and its kinematics stay current.
         for j in 0..NUM_JOINTS {
-            let (child, _, local_axis) = self.joint_bodies[j];
-            let (ci, pi) = self.joint_body_index[j];
-            let t = self.pw.bodies[child].rotation() * local_axis * self.tau[j];
-            self.torque_sums[ci] += t;
-            self.torque_sums[pi] += -t;
+            self.pw
+                .multibody_joints
+                .set_joint_force(self.joint_handle[j], JOINT_AXIS, self.tau[j]);
         }
-        for (&h, &t) in self.bodies.iter().zip(&self.torque_sums) {
-            if let Some(rb) = self.pw.bodies.get_mut(h) {
-                rb.reset_forces(false);
-                rb.reset_torques(false);
-                rb.add_torque(t, false);
-            }
-        }
+
         if let Some(f) = &mut self.force {
             let rb = &mut self.pw.bodies[self.base];
+            rb.reset_forces(false);
+            rb.reset_torques(false);
             let point = rb.position() * f.point;
             rb.add_force_at_point(f.force, point, false);
+            self.base_forced = true;
             f.steps -= 1;
             if f.steps == 0 {
                 self.force = None;
             }
+        } else if self.base_forced {
+            let rb = &mut self.pw.bodies[self.base];
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+            self.base_forced = false;
         }
         self.pw.step();
         self.time += self.physics.dt as f64;
@@ -581,6 +569,43 @@ mod tests {
         assert!(
             worst_p < 0.05 && worst_l < 0.05,
             "relative momentum {worst_p}, angular {worst_l}"
+        );
+    }
+    /// A kick pushes for its duration and then stops: the impulse it leaves is force × duration, and nothing more
+    /// is added once it is over (the base's force is cleared the step after).
+    #[test]
+    fn a_kick_gives_its_impulse_and_ends() {
+        let robot = Arc::new(Robot::aidin8().unwrap());
+        let q = *robot.standing();
+        let mut w = World::new(
+            robot,
+            Terrain::Flat,
+            &PhysicsParams::default(),
+            BodyParams::default(),
+            Pose::from_translation(Vector::new(0.0, 0.0, 50.0)),
+            &q,
+        );
+        w.pw.gravity = Vector::ZERO;
+        w.kick([100.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.1);
+        // 40 steps of kick, and one more: the link bodies' velocities are written from the multibody's at the start
+        // of the next step.
+        for _ in 0..41 {
+            w.step().unwrap();
+        }
+        let after_kick = momentum(&w).0;
+        for _ in 0..40 {
+            w.step().unwrap();
+        }
+        let later = momentum(&w).0;
+        assert!(
+            (after_kick.x - 10.0).abs() < 0.1
+                && after_kick.y.abs() < 0.1
+                && after_kick.z.abs() < 0.1,
+            "impulse {after_kick:?}, want (10, 0, 0) N·s"
+        );
+        assert!(
+            (later - after_kick).length() < 1e-2,
+            "the kick went on: {after_kick:?} then {later:?}"
         );
     }
 }

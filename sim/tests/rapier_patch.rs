@@ -1,5 +1,6 @@
-//! Guards the vendored, performance-patched rapier3d (vendor/rapier3d): a fixed 2 s scenario must end where the
-//! unpatched rapier3d 0.36.1 put it, and where the patched crate put it when its figures were last recorded.
+//! Guards the vendored, performance-patched rapier3d (vendor/rapier3d): a fixed scenario must end, after 0.25 s, where
+//! the unpatched rapier3d 0.36.1 put it, and after 0.25 s and 2 s where the patched crate put it when its figures
+//! were last recorded (the 2 s figures left the crates.io ones with patch 21, see that test).
 //!
 //! Patches 1–5 (vendor/rapier3d/PATCHES.md) were bit-exact. Patches 6–10 (tree-sparse factorisation, composite
 //! rigid-body mass matrices, summed Coriolis products) evaluate the same equations with other roundings, so the
@@ -168,94 +169,80 @@ fn short_drop_matches_unpatched_rapier() {
 }
 
 /// 2 s: landing on the back, kicking with random targets, rolling.
+///
+/// Pinned to what the patched crate gives, no longer to the crates.io release: since patch 21 the joint torques are
+/// joint forces and no rigid body is modified between steps, so rapier keeps its solver contact graph from step to
+/// step instead of rebuilding it (it rebuilds whenever the awake set may have changed, which any modified body
+/// implies). The contacts then reach the one-iteration solver in another order. With the graph forced to rebuild
+/// every step the scenario still ended within this test's old tolerances of the crates.io figures (1e-3 / 1e-2);
+/// kept from step to step it ends 3.7e-4 m and 6.1e-2 rad/s from them. The 0.25 s test above still matches the
+/// crates.io release.
 #[test]
-fn two_second_drop_matches_unpatched_rapier() {
+fn two_second_drop_in_rapier_setup_is_pinned() {
     let patched = Final {
-        pos: [0.011676247, 0.06112066, 0.08697817],
-        quat: [-0.025643615, 0.99898684, -0.036911435, 0.0010446184],
+        pos: [0.011484915, 0.061488237, 0.08680564],
+        quat: [-0.025237901, 0.9990125, -0.03652626, 0.00095410843],
         q: [
-            0.51695853,
-            0.83414876,
-            -0.8947879,
-            0.34234476,
-            0.9257096,
-            -1.2359707,
-            0.23552956,
-            -0.46696997,
-            1.2541163,
-            0.48633915,
-            -0.18643567,
-            1.4312264,
+            0.5159976,
+            0.8341913,
+            -0.89419895,
+            0.3419768,
+            0.9256454,
+            -1.2356323,
+            0.23481114,
+            -0.4666464,
+            1.2541224,
+            0.4863639,
+            -0.1865279,
+            1.4314481,
         ],
         qd: [
-            -1.7175585, 0.3853591, 0.18714574, -0.4279195, 1.294154, 0.3541837, 1.4640404,
-            -4.3864512, -1.2880825, -2.9216137, -2.6582365, -0.5750199,
-        ],
-    };
-    let unpatched = Final {
-        pos: [0.011676349, 0.061120335, 0.086978085],
-        quat: [-0.02564352, 0.9989867, -0.036911935, 0.0010446252],
-        q: [
-            0.5169585,
-            0.83414876,
-            -0.89478815,
-            0.3423451,
-            0.92570966,
-            -1.2359709,
-            0.2355301,
-            -0.46697018,
-            1.254116,
-            0.48633888,
-            -0.1864356,
-            1.4312263,
-        ],
-        qd: [
-            -1.7174833, 0.3853716, 0.18709993, -0.4278828, 1.2941469, 0.35417104, 1.4641042,
-            -4.3864803, -1.2880741, -2.9215548, -2.6582468, -0.5750448,
+            -1.7787765,
+            0.38386387,
+            0.22758487,
+            -0.46438107,
+            1.3176024,
+            0.34009466,
+            1.4034444,
+            -4.353612,
+            -1.3288519,
+            -2.9817688,
+            -2.6371546,
+            -0.5803756,
         ],
     };
     let got = run(800, rapier_setup());
     check(&got, &patched, 1e-4, 1e-3);
-    check(&got, &unpatched, 1e-3, 1e-2);
 }
 
 /// The sim's own defaults on the same 2 s scenario: any change to the dynamics (a new default, a rapier patch that
 /// is not bitwise the same) moves these beyond the tolerances. With explicit Coriolis forces the scenario is more
 /// sensitive to rounding than with rapier's implicit ones: patch 19 (symmetric factorisation, another rounding)
-/// moved a joint velocity by 1.4e-2 rad/s after 2 s, so a change of rounding means re-recording these; the figures
-/// are those of patches 1–19.
+/// moved a joint velocity by 1.4e-2 rad/s after 2 s, so a change of rounding means re-recording these. The figures
+/// are those of patches 1–21: patch 21 (joint torques as joint forces, exact on their DoF where the two opposite
+/// body torques left roundings on the others) moved them by 5.0e-4 m and 1.9e-2 rad/s.
 #[test]
 fn sim_defaults_are_pinned() {
     let defaults = Final {
-        pos: [0.009537343, 0.06141542, 0.08851394],
-        quat: [-0.030116184, 0.99880767, -0.03834053, 0.0017501032],
+        pos: [0.009621997, 0.061913934, 0.08837809],
+        quat: [-0.029801449, 0.9988075, -0.038596258, 0.0016909237],
         q: [
-            0.5176454,
-            0.8292285,
-            -0.8937462,
-            0.33921853,
-            0.92678046,
-            -1.2345058,
-            0.2339606,
-            -0.47002026,
-            1.2518421,
-            0.48394018,
-            -0.18713458,
-            1.4325596,
+            0.5174675, 0.8289722, -0.8938711, 0.33954045, 0.9268965, -1.2345326, 0.23467836,
+            -0.4704739, 1.2518225, 0.4841764, -0.187146, 1.432527,
         ],
         qd: [
-            -2.716797,
-            0.30906498,
-            0.86391634,
-            -0.83708495,
-            1.387033,
-            0.5105587,
-            0.6249171,
-            -4.044724,
-            -1.3738549,
-            -3.830309,
-            -2.5648031,
-            -0.1997122,
+            -2.6988566,
+            0.31053016,
+            0.88216424,
+            -0.8182182,
+            1.3842314,
+            0.50802505,
+            0.6381082,
+            -4.0417066,
+            -1.3752487,
+            -3.8189306,
+            -2.5684187,
+            -0.19417992,
         ],
     };
     let got = run(800, (Terrain::Flat, PhysicsParams::default()));
