@@ -2,8 +2,9 @@
 //! commands, snapshots and a policy swap): a counting global allocator (global only in this test binary) counts what
 //! threads marked by the runtime's start hook allocate or free.
 //!
-//! rapier's `PhysicsPipeline::step` allocates (about 13 allocations per step, measured by
-//! `the_physics_step_allocates` below), so with the sim backend the physics step itself is excluded: a wrapper
+//! rapier's `PhysicsPipeline::step` allocates (measured by `the_physics_step_allocates` below: about 9 allocations and
+//! frees per tick in a debug build, most of them rapier's debug-only checks of its contact graph, about 1 in a release
+//! build, where a step at rest makes none), so with the sim backend the physics step itself is excluded: a wrapper
 //! unmarks the thread around `tick_pd`. Everything else the thread does — the runtime, reading and writing the
 //! simulated robot — is counted. With the fake hardware backend nothing is excluded.
 
