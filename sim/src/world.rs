@@ -529,12 +529,9 @@ mod tests {
         (p, l, p_scale, l_scale)
     }
 
-    #[test]
-    fn joint_torques_are_internal_forces() {
-        let mut r = Robot::aidin8().unwrap();
-        // Rotor inertia (armature) carries momentum that no link body shows; leave it out of this balance.
-        r.config.actuators.armature = 0.0;
-        let robot = Arc::new(r);
+    /// `robot` standing 50 m up in zero gravity: nothing but its own forces acts on it.
+    fn floating(robot: Robot) -> World {
+        let robot = Arc::new(robot);
         let q = *robot.standing();
         let mut w = World::new(
             robot,
@@ -545,6 +542,16 @@ mod tests {
             &q,
         );
         w.pw.gravity = Vector::ZERO;
+        w
+    }
+
+    #[test]
+    fn joint_torques_are_internal_forces() {
+        let mut r = Robot::aidin8().unwrap();
+        // Rotor inertia (armature) carries momentum that no link body shows; leave it out of this balance.
+        r.config.actuators.armature = 0.0;
+        let mut w = floating(r);
+        let q = *w.robot.standing();
         let mut t = q;
         for (j, v) in t.iter_mut().enumerate() {
             *v += if j % 2 == 0 { 0.3 } else { -0.25 };
@@ -571,21 +578,12 @@ mod tests {
             "relative momentum {worst_p}, angular {worst_l}"
         );
     }
+
     /// A kick pushes for its duration and then stops: the impulse it leaves is force × duration, and nothing more
     /// is added once it is over (the base's force is cleared the step after).
     #[test]
     fn a_kick_gives_its_impulse_and_ends() {
-        let robot = Arc::new(Robot::aidin8().unwrap());
-        let q = *robot.standing();
-        let mut w = World::new(
-            robot,
-            Terrain::Flat,
-            &PhysicsParams::default(),
-            BodyParams::default(),
-            Pose::from_translation(Vector::new(0.0, 0.0, 50.0)),
-            &q,
-        );
-        w.pw.gravity = Vector::ZERO;
+        let mut w = floating(Robot::aidin8().unwrap());
         w.kick([100.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.1);
         // 40 steps of kick, and one more: the link bodies' velocities are written from the multibody's at the start
         // of the next step.
