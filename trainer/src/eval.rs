@@ -312,7 +312,7 @@ impl EvalReport {
     pub fn table(&self) -> String {
         let t = &self.time_to_recover_s;
         format!(
-            "episodes             {}\n\
+            "episodes             {} (seeds {}…)\n\
              init                 {:?}\n\
              success (>{:.2} s hold within {:.1} s)  {}/{} = {:.1} %\n\
              time to recover (s)  mean {:.2}  p50 {:.2}  p90 {:.2}\n\
@@ -322,6 +322,7 @@ impl EvalReport {
              σ joint accel        {:.2} rad/s²\n\
              hip limit exceeded   {:.2} % of leg-steps\n",
             self.config.episodes,
+            self.config.seed,
             self.config.init,
             self.config.hold,
             self.config.window,
@@ -390,6 +391,30 @@ mod tests {
         assert_eq!(
             bad.sigma_action_rate, 0.0,
             "a constant policy has no action rate"
+        );
+    }
+
+    /// The seed decides the drops: the same seed gives the same report, another seed other episodes.
+    #[test]
+    fn the_seed_picks_the_drops() {
+        let robot = Arc::new(Robot::aidin8().unwrap());
+        let tracker = crate::scripted::pose_tracker("stand", robot.standing(), 10.0);
+        let cfg = |seed| EvalConfig {
+            episodes: 3,
+            window: 1.0,
+            hold: 0.5,
+            seed,
+            ..Default::default()
+        };
+        let a = evaluate(&tracker, robot.clone(), &cfg(7));
+        let again = evaluate(&tracker, robot.clone(), &cfg(7));
+        let other = evaluate(&tracker, robot, &cfg(8));
+        let json = |r: &EvalReport| serde_json::to_string(r).unwrap();
+        assert_eq!(json(&a), json(&again));
+        assert!(a.table().contains("seeds 7"), "{}", a.table());
+        assert_ne!(
+            a.sigma_joint_acceleration_per_joint, other.sigma_joint_acceleration_per_joint,
+            "seed 8 dropped the robot the same way as seed 7"
         );
     }
 

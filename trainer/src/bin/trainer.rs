@@ -207,6 +207,9 @@ enum Command {
         leave_deg: f32,
         #[arg(long, default_value_t = 200)]
         episodes: usize,
+        /// Episode i starts from seed SEED + i: the same seed gives the same drops (and the same report).
+        #[arg(long, default_value_t = EvalConfig::default().seed)]
+        seed: u64,
         #[arg(long, value_enum, default_value_t = Init::Drop)]
         init: Init,
         /// Take drop heights and tilt bound of the starts from this task (name or TOML).
@@ -488,6 +491,7 @@ fn main() -> Result<()> {
             enter_deg,
             leave_deg,
             episodes,
+            seed,
             init,
             task,
             stairs,
@@ -519,6 +523,7 @@ fn main() -> Result<()> {
             let robot = Arc::new(Robot::load(&robot)?);
             let cfg = EvalConfig {
                 episodes,
+                seed,
                 init: match init {
                     Init::Drop => InitKind::RandomDrop,
                     Init::Upright => InitKind::UprightDrop,
