@@ -97,8 +97,8 @@ struct ActiveForce {
 }
 
 const TAG_ROBOT: u128 = 1 << 64;
-/// A revolute joint's free axis, in rapier's spatial layout: its local AngX, coordinate 3.
-const JOINT_AXIS: usize = 3;
+/// A revolute joint's free axis in rapier's spatial layout (coordinate 3): its local AngX.
+const JOINT_AXIS: usize = JointAxis::AngX as usize;
 
 /// Velocity above which a joint is taken to have blown up (rad/s): far above any motor's reach.
 const BLOW_UP_SPEED: f32 = 500.0;
@@ -230,12 +230,6 @@ impl World {
         mb.update_rigid_bodies(&mut pw.bodies, true);
         // Move the colliders to the posed links and find the initial contacts.
         pw.detect_collisions(&(), &());
-        // The collision pass consumed the bodies' insertion changes without the island manager, so the first step
-        // would not find them awake. Marking them modified again hands them to it (the torques no longer do, each
-        // step, since they are joint forces).
-        for &h in &bodies {
-            let _ = pw.bodies.get_mut(h);
-        }
         let multibody = first_joint;
         Self {
             robot,
