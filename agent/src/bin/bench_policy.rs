@@ -3,7 +3,8 @@
 //! for each kernel this CPU has, against two floors measured in the same run with the kernel's own vector width
 //! (AVX-512 for the AVX-512 kernel, AVX2 for the others): the arithmetic floor (MACs / peak FMA rate of a
 //! register-only loop) and the weight-streaming floor (weight bytes / rate of a sequential read of a buffer the size
-//! of the weights, from cache).
+//! of the weights, from cache). Each network runs twice: with f32 weights and with the same weights rounded to bf16
+//! (`actor_weights = "bf16"` in the trainer), which the AVX-512 and AVX2 kernels stream at 16 bits.
 //!
 //! `cargo run --release -p agent --no-default-features --bin bench_policy`
 
@@ -85,21 +86,31 @@ fn best_seconds(repeats: usize, mut f: impl FnMut()) -> f64 {
 }
 
 /// The floors of one instruction set, so each kernel is compared with what its own vector width allows.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 struct Floors {
     /// Peak f32 multiply-accumulates per second on registers.
     peak_macs_per_s: f64,
-    /// Sequential read rate (bytes/s) of a cached buffer the size of one network's weights (L2 here).
-    read_bytes_per_s: f64,
+    /// Sequential read rate (bytes/s) of a cached buffer of each size one act streams: (bytes, rate).
+    read_bytes_per_s: Vec<(usize, f64)>,
     /// The same for a 16 KiB buffer (L1), printed to show the L2 rate is a cache limit, not a loop limit.
     l1_bytes_per_s: f64,
+}
+
+impl Floors {
+    /// The read rate measured for a buffer of `bytes`.
+    fn read_rate(&self, bytes: usize) -> f64 {
+        self.read_bytes_per_s
+            .iter()
+            .find(|(b, _)| *b == bytes)
+            .map_or(f64::NAN, |(_, r)| *r)
+    }
 }
 
 /// Measures the floors with `fma` (iterations -> result; 12 chains of `lanes`-wide FMAs) and `read` (8 load-add
 /// chains over a buffer).
 fn measure_floors(
     lanes: usize,
-    weight_bytes: usize,
+    weight_bytes: &[usize],
     fma: impl Fn(u64) -> f32,
     read: impl Fn(&[f32]) -> f32,
 ) -> Floors {
@@ -116,7 +127,7 @@ fn measure_floors(
     };
     Floors {
         peak_macs_per_s: (iterations as usize * 12 * lanes) as f64 / seconds,
-        read_bytes_per_s: rate(weight_bytes),
+        read_bytes_per_s: weight_bytes.iter().map(|&b| (b, rate(b))).collect(),
         l1_bytes_per_s: rate(16 << 10),
     }
 }
@@ -124,7 +135,7 @@ fn measure_floors(
 /// AVX2 floors: 12 independent FMA chains (2 FMA pipes × latency 4 need 8), 8 independent 32-byte load-add chains so
 /// the read is bound by cache bandwidth, not by add latency.
 #[cfg(target_arch = "x86_64")]
-fn avx2_floors(weight_bytes: usize) -> Option<Floors> {
+fn avx2_floors(weight_bytes: &[usize]) -> Option<Floors> {
     use std::arch::x86_64::*;
     #[target_feature(enable = "avx2,fma")]
     fn fma_loop(iterations: u64) -> f32 {
@@ -169,7 +180,7 @@ fn avx2_floors(weight_bytes: usize) -> Option<Floors> {
 
 /// AVX-512 floors: as the AVX2 ones with 16-lane FMAs and 64-byte loads (one cache line each).
 #[cfg(target_arch = "x86_64")]
-fn avx512_floors(weight_bytes: usize) -> Option<Floors> {
+fn avx512_floors(weight_bytes: &[usize]) -> Option<Floors> {
     use std::arch::x86_64::*;
     #[target_feature(enable = "avx512f")]
     fn fma_loop(iterations: u64) -> f32 {
@@ -213,12 +224,12 @@ fn avx512_floors(weight_bytes: usize) -> Option<Floors> {
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-fn avx2_floors(_weight_bytes: usize) -> Option<Floors> {
+fn avx2_floors(_weight_bytes: &[usize]) -> Option<Floors> {
     None
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-fn avx512_floors(_weight_bytes: usize) -> Option<Floors> {
+fn avx512_floors(_weight_bytes: &[usize]) -> Option<Floors> {
     None
 }
 
@@ -232,14 +243,36 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let widths = [&[OBS][..], &HIDDEN, &[ACT]].concat();
     let single = Controller::single(random_mlp("actor", &widths, true, 1)?);
     let hierarchical = random_hierarchical(OBS, &HIDDEN, ACT, 2, 2)?;
-    // Weight and bias bytes one act reads: the actor, or the selector and one skill.
-    let weight_bytes = |c: &Controller, nets: usize| {
+    let single_bf16 = single.rounded_to_bf16()?;
+    let hierarchical_bf16 = hierarchical.rounded_to_bf16()?;
+    // Weight and bias bytes one act reads: the actor, or the selector and one skill; `weight_size` bytes per weight.
+    let bytes_at = |c: &Controller, nets: usize, weight_size: usize| {
         c.networks()
             .take(nets)
-            .map(|m| 4 * (m.macs() + m.widths()[1..].iter().sum::<usize>()))
+            .map(|m| weight_size * m.macs() + 4 * m.widths()[1..].iter().sum::<usize>())
             .sum::<usize>()
     };
-    let single_bytes = weight_bytes(&single, 1);
+    let networks = [
+        ("single 45-512-256-128-12", &single, 1),
+        ("single 45-512-256-128-12, bf16 weights", &single_bf16, 1),
+        ("hierarchical, 2 skills", &hierarchical, 2),
+        (
+            "hierarchical, 2 skills, bf16 weights",
+            &hierarchical_bf16,
+            2,
+        ),
+    ];
+    // Bytes one act streams with `kernel`: the portable kernel reads the f32 panels even of bf16 weights.
+    let streamed = |c: &Controller, nets: usize, kernel: Kernel| {
+        let half = c.has_bf16_weights() && kernel != Kernel::Portable;
+        bytes_at(c, nets, if half { 2 } else { 4 })
+    };
+    let mut sizes: Vec<usize> = networks
+        .iter()
+        .flat_map(|&(_, c, nets)| Kernel::ALL.map(|k| streamed(c, nets, k)))
+        .collect();
+    sizes.sort_unstable();
+    sizes.dedup();
 
     println!(
         "policy inference, batch 1, one thread: median of {RUNS} timed runs after {WARMUP} warm-up"
@@ -249,18 +282,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         timer_overhead_ns()
     );
     let isa_floors = [
-        ("AVX-512", avx512_floors(single_bytes)),
-        ("AVX2", avx2_floors(single_bytes)),
+        ("AVX-512", avx512_floors(&sizes)),
+        ("AVX2", avx2_floors(&sizes)),
     ];
-    for (isa, floors) in isa_floors {
+    for (isa, floors) in &isa_floors {
         match floors {
             Some(f) => println!(
-                "{isa} floors: peak FMA (registers only) {:.1} G MAC/s; cached read 16 KiB (L1) {:.1} GB/s, \
-                 {} KiB (weights' size, L2) {:.1} GB/s",
+                "{isa} floors: peak FMA (registers only) {:.1} G MAC/s; cached read 16 KiB (L1) {:.1} GB/s, {}",
                 f.peak_macs_per_s / 1e9,
                 f.l1_bytes_per_s / 1e9,
-                single_bytes / 1024,
-                f.read_bytes_per_s / 1e9
+                f.read_bytes_per_s
+                    .iter()
+                    .map(|(b, r)| format!("{} KiB {:.1} GB/s", b / 1024, r / 1e9))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
             None => println!("{isa} floors not measured: this CPU lacks {isa}"),
         }
@@ -268,21 +303,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Each kernel against the floors of its own vector width; the portable one (SSE2 on baseline x86-64) is held to
     // the AVX2 floors, which are lower than its own.
     let floors_of = |kernel: Kernel| match kernel {
-        Kernel::Avx512 => isa_floors[0].1,
-        Kernel::Avx2Fma | Kernel::Portable => isa_floors[1].1,
+        Kernel::Avx512 => isa_floors[0].1.as_ref(),
+        Kernel::Avx2Fma | Kernel::Portable => isa_floors[1].1.as_ref(),
     };
     let evict = vec![1.0_f32; 2 << 20]; // 8 MiB > L2: the weights come back from L3, as after a busy control tick
 
-    for (name, controller, nets) in [
-        ("single 45-512-256-128-12", &single, 1),
-        ("hierarchical, 2 skills", &hierarchical, 2),
-    ] {
+    for (name, controller, nets) in networks {
         let macs = controller.macs_per_act();
-        let bytes = weight_bytes(controller, nets);
         println!();
         println!(
-            "{name}: {macs} MACs and {} KiB of weights per act",
-            bytes / 1024
+            "{name}: {macs} MACs and {} KiB of weights and biases per act ({} KiB for the portable kernel)",
+            streamed(controller, nets, Kernel::Avx2Fma) / 1024,
+            streamed(controller, nets, Kernel::Portable) / 1024,
         );
         for kernel in Kernel::ALL {
             let mut c = controller.clone();
@@ -292,9 +324,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             let floors = floors_of(kernel);
             let compute_floor = floors.map(|f| macs as f64 / f.peak_macs_per_s * 1e6);
-            let stream_floor = floors.map(|f| bytes as f64 / f.read_bytes_per_s * 1e6);
+            let bytes = streamed(controller, nets, kernel);
+            let stream_floor = floors.map(|f| bytes as f64 / f.read_rate(bytes) * 1e6);
             if let (Some(c), Some(m)) = (compute_floor, stream_floor) {
-                println!("  {kernel:?} floors: arithmetic {c:.2} us (MACs / peak FMA), weight streaming {m:.2} us (bytes / L2 read rate)");
+                println!("  {kernel:?} floors: arithmetic {c:.2} us (MACs / peak FMA), weight streaming {m:.2} us (bytes / read rate of that many bytes)");
             }
             for (label, evict) in [("warm", None), ("L2-cold", Some(&evict[..]))] {
                 let s = time_act(&c, evict);

@@ -95,6 +95,27 @@ impl Controller {
         })
     }
 
+    /// The same controller with every network's weights rounded to bf16 ([`Mlp::rounded_to_bf16`]), same kernel.
+    pub fn rounded_to_bf16(&self) -> Result<Controller, PolicyError> {
+        let mut rounded = match &self.topology {
+            Topology::Single(actor) => Controller::single(actor.rounded_to_bf16()?),
+            Topology::Hierarchical { selector, skills } => Controller::hierarchical(
+                selector.rounded_to_bf16()?,
+                skills
+                    .iter()
+                    .map(Mlp::rounded_to_bf16)
+                    .collect::<Result<_, _>>()?,
+            )?,
+        };
+        rounded.kernel = self.kernel;
+        Ok(rounded)
+    }
+
+    /// Whether every network's weights are bf16 numbers, streamed at 16 bits by the AVX-512 kernel.
+    pub fn has_bf16_weights(&self) -> bool {
+        self.networks().all(Mlp::has_bf16_weights)
+    }
+
     pub fn kind(&self) -> Kind {
         match self.topology {
             Topology::Single(_) => Kind::Single,

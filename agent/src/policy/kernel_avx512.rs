@@ -14,6 +14,8 @@
 //!   `elu_in_place` pass the other kernels use.
 //! - No software prefetch: the stream is sequential within and across panels, the hardware prefetchers keep up,
 //!   and prefetching 2-16 KiB ahead measured equal or slower (extra load-port traffic).
+//! - bf16 panels halve that stream: one cache line is one input's 32 outputs, widened by an `and` and a shift
+//!   (integer ops on pipes the FMAs do not use). Both streams share the FMA order, so they give the same bits.
 //! - The panel stays 32 wide (shared with the AVX2 and portable kernels, so one packing serves all three): a 16-wide
 //!   panel would halve the padding of the 12-output layer (~4 KiB less) but double the panel count and x re-reads.
 //!
@@ -29,51 +31,101 @@ use super::kernel::{padded_width, PackedLayer, PANEL};
 const ROWS: usize = 4;
 
 /// `y = W x + b`, then ELU if `elu`; padding lanes come out as zero (their weights and bias are zero, ELU(0) = 0).
+/// Streams the bf16 panels when the layer has them (the same numbers, half the bytes), else the f32 ones.
 ///
 /// # Safety
 /// The CPU must support AVX-512F; `x.len() == layer.n_in()`, `y.len() == padded_width(layer.n_out())`.
 #[target_feature(enable = "avx512f")]
 pub(super) unsafe fn forward_avx512(layer: &PackedLayer, x: &[f32], y: &mut [f32], elu: bool) {
-    let n_in = layer.n_in();
-    debug_assert_eq!(x.len(), n_in);
+    debug_assert_eq!(x.len(), layer.n_in());
     debug_assert_eq!(y.len(), padded_width(layer.n_out()));
+    // SAFETY: forwarded from the caller's contract.
+    unsafe {
+        if layer.has_bf16() {
+            forward_panels::<true>(layer, x, y, elu)
+        } else {
+            forward_panels::<false>(layer, x, y, elu)
+        }
+    }
+}
+
+/// Row `i` of the panel starting at `w` (f32 panels) or `h` (bf16 panels) as the two 16-lane halves of its 32
+/// outputs. Widening bf16 is exact: the high half of a lane is output `k` with zero low bits, the low half shifted up
+/// is output `k + 16`.
+///
+/// # Safety
+/// AVX-512F; the row lies inside the stream `HALF` selects, 64-byte aligned.
+#[target_feature(enable = "avx512f")]
+unsafe fn row<const HALF: bool>(w: *const f32, h: *const u32, i: usize) -> (__m512, __m512) {
+    // SAFETY: forwarded from the caller's contract.
+    unsafe {
+        if HALF {
+            let v = _mm512_load_si512(h.add(i * PANEL / 2).cast());
+            let lo = _mm512_and_si512(v, _mm512_set1_epi32(0xFFFF_0000_u32 as i32));
+            let hi = _mm512_slli_epi32::<16>(v);
+            (_mm512_castsi512_ps(lo), _mm512_castsi512_ps(hi))
+        } else {
+            let r = w.add(i * PANEL);
+            (_mm512_load_ps(r), _mm512_load_ps(r.add(16)))
+        }
+    }
+}
+
+/// The kernel over one weight stream; `HALF` picks the bf16 panels. The FMA order is the same for both, so the two
+/// give the same bits on the same (bf16) weights.
+///
+/// # Safety
+/// As [`forward_avx512`]; with `HALF` the layer must have its bf16 panels.
+#[target_feature(enable = "avx512f")]
+unsafe fn forward_panels<const HALF: bool>(
+    layer: &PackedLayer,
+    x: &[f32],
+    y: &mut [f32],
+    elu: bool,
+) {
+    let n_in = layer.n_in();
     let weights = layer.packed_weights().as_ptr();
+    let half = layer.packed_bf16().as_ptr();
     let bias = layer.packed_bias().as_ptr();
     let xp = x.as_ptr();
     for p in 0..y.len() / PANEL {
-        // SAFETY (whole block): panel p spans n_in·PANEL floats from p·n_in·PANEL, inside the packed weights
-        // (padded·n_in floats); rows start at multiples of PANEL (64 bytes) from a 64-byte aligned base, so every
-        // aligned load is aligned; bias holds `padded` aligned floats; x has n_in and y has padded floats.
-        let w = weights.add(p * n_in * PANEL);
-        let mut lo = [_mm512_setzero_ps(); ROWS];
-        let mut hi = [_mm512_setzero_ps(); ROWS];
-        lo[0] = _mm512_load_ps(bias.add(p * PANEL));
-        hi[0] = _mm512_load_ps(bias.add(p * PANEL + 16));
-        let mut i = 0;
-        while i + ROWS <= n_in {
-            let r = w.add(i * PANEL);
-            for u in 0..ROWS {
-                let xi = _mm512_set1_ps(*xp.add(i + u));
-                lo[u] = _mm512_fmadd_ps(_mm512_load_ps(r.add(u * PANEL)), xi, lo[u]);
-                hi[u] = _mm512_fmadd_ps(_mm512_load_ps(r.add(u * PANEL + 16)), xi, hi[u]);
+        // SAFETY (whole block): panel p spans n_in·PANEL floats from p·n_in·PANEL in the packed weights (padded·n_in
+        // floats), or n_in·PANEL/2 u32s from p·n_in·PANEL/2 in the bf16 panels (padded·n_in/2 u32s, present when
+        // HALF); rows start at multiples of 64 bytes from 64-byte aligned bases, so every aligned load is aligned;
+        // bias holds `padded` aligned floats; x has n_in and y has padded floats.
+        unsafe {
+            let w = weights.add(p * n_in * PANEL);
+            let h = half.wrapping_add(p * n_in * PANEL / 2);
+            let mut lo = [_mm512_setzero_ps(); ROWS];
+            let mut hi = [_mm512_setzero_ps(); ROWS];
+            lo[0] = _mm512_load_ps(bias.add(p * PANEL));
+            hi[0] = _mm512_load_ps(bias.add(p * PANEL + 16));
+            let mut i = 0;
+            while i + ROWS <= n_in {
+                for u in 0..ROWS {
+                    let xi = _mm512_set1_ps(*xp.add(i + u));
+                    let (wl, wh) = row::<HALF>(w, h, i + u);
+                    lo[u] = _mm512_fmadd_ps(wl, xi, lo[u]);
+                    hi[u] = _mm512_fmadd_ps(wh, xi, hi[u]);
+                }
+                i += ROWS;
             }
-            i += ROWS;
+            for (u, i) in (i..n_in).enumerate() {
+                let xi = _mm512_set1_ps(*xp.add(i));
+                let (wl, wh) = row::<HALF>(w, h, i);
+                lo[u] = _mm512_fmadd_ps(wl, xi, lo[u]);
+                hi[u] = _mm512_fmadd_ps(wh, xi, hi[u]);
+            }
+            let mut sum_lo = lo[1..].iter().fold(lo[0], |s, &v| _mm512_add_ps(s, v));
+            let mut sum_hi = hi[1..].iter().fold(hi[0], |s, &v| _mm512_add_ps(s, v));
+            if elu {
+                sum_lo = elu_avx512(sum_lo);
+                sum_hi = elu_avx512(sum_hi);
+            }
+            let out = y.as_mut_ptr().add(p * PANEL);
+            _mm512_storeu_ps(out, sum_lo);
+            _mm512_storeu_ps(out.add(16), sum_hi);
         }
-        for (u, i) in (i..n_in).enumerate() {
-            let r = w.add(i * PANEL);
-            let xi = _mm512_set1_ps(*xp.add(i));
-            lo[u] = _mm512_fmadd_ps(_mm512_load_ps(r), xi, lo[u]);
-            hi[u] = _mm512_fmadd_ps(_mm512_load_ps(r.add(16)), xi, hi[u]);
-        }
-        let mut sum_lo = lo[1..].iter().fold(lo[0], |s, &v| _mm512_add_ps(s, v));
-        let mut sum_hi = hi[1..].iter().fold(hi[0], |s, &v| _mm512_add_ps(s, v));
-        if elu {
-            sum_lo = elu_avx512(sum_lo);
-            sum_hi = elu_avx512(sum_hi);
-        }
-        let out = y.as_mut_ptr().add(p * PANEL);
-        _mm512_storeu_ps(out, sum_lo);
-        _mm512_storeu_ps(out.add(16), sum_hi);
     }
 }
 

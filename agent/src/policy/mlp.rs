@@ -1,6 +1,7 @@
 //! One multi-layer perceptron as the policy file defines it: optional observation normaliser, dense layers with ELU
 //! between them and a linear output layer. Construction validates everything, so a built `Mlp` is always runnable.
 
+use super::bf16::round_bf16;
 use super::error::PolicyError;
 use super::kernel::{padded_width, Kernel, PackedLayer};
 
@@ -115,6 +116,31 @@ impl Mlp {
 
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// Whether every weight is a bfloat16 number, so the AVX-512 kernel streams them at 16 bits (half the bytes).
+    /// Biases and the normaliser stay f32 either way.
+    pub fn has_bf16_weights(&self) -> bool {
+        self.layers.iter().all(PackedLayer::has_bf16)
+    }
+
+    /// The same network with every weight rounded to the nearest bf16 number (biases and normaliser unchanged), for
+    /// a policy trained in f32. Refused if a weight is beyond bf16's range.
+    pub fn rounded_to_bf16(&self) -> Result<Mlp, PolicyError> {
+        let layers = (0..self.depth())
+            .filter_map(|l| self.layer(l))
+            .map(|mut layer| {
+                layer.weights.iter_mut().for_each(|w| *w = round_bf16(*w));
+                layer
+            })
+            .collect();
+        Mlp::new(
+            self.name.clone(),
+            self.widths.clone(),
+            self.activation,
+            self.normaliser.clone(),
+            layers,
+        )
     }
 
     /// `[input, hidden..., output]`.

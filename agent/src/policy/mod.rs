@@ -4,6 +4,7 @@
 //! Usage on the robot: `PolicyFile::load(path, &spec)` off the control thread, then on it
 //! `let mut scratch = controller.scratch();` once and `controller.act(&obs, &mut scratch, &mut action)` each tick.
 
+pub mod bf16;
 mod controller;
 mod elu;
 mod error;
