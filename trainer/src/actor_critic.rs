@@ -7,7 +7,8 @@ use burn::tensor::activation::{relu, tanh};
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::Rng;
 
-use crate::config::{Activation, PpoConfig};
+use crate::bf16;
+use crate::config::{Activation, PpoConfig, WeightPrecision};
 use crate::distribution::{ActionDist, ActionDistribution};
 use crate::fused_linear::linear_act;
 
@@ -17,6 +18,8 @@ pub struct Mlp {
     pub layers: Vec<Linear>,
     #[module(skip)]
     pub activation: Activation,
+    #[module(skip)]
+    pub weights: WeightPrecision,
 }
 
 impl Mlp {
@@ -25,6 +28,7 @@ impl Mlp {
     pub fn new<R: Rng + ?Sized>(
         dims: &[usize],
         activation: Activation,
+        weights: WeightPrecision,
         rng: &mut R,
         device: &Device,
     ) -> Self {
@@ -50,7 +54,20 @@ impl Mlp {
                 }
             })
             .collect();
-        Self { layers, activation }
+        Self {
+            layers,
+            activation,
+            weights,
+        }
+    }
+
+    /// Layer `i`'s weight `[in, out]` as the forward pass uses it (rounded to bf16 for a bf16 network).
+    pub fn weight(&self, i: usize) -> Tensor<2> {
+        let w = self.layers[i].weight.val();
+        match self.weights {
+            WeightPrecision::F32 => w,
+            WeightPrecision::Bf16 => bf16::straight_through(w),
+        }
     }
 
     /// Layer widths `[input, hidden..., output]`.
@@ -72,8 +89,8 @@ impl Mlp {
             let hidden = i < last;
             let elu = hidden && self.activation == Activation::Elu;
             x = match &layer.bias {
-                Some(b) => linear_act(x, layer.weight.val(), b.val(), elu),
-                None => layer.forward(x),
+                Some(b) => linear_act(x, self.weight(i), b.val(), elu),
+                None => x.matmul(self.weight(i)),
             };
             if hidden {
                 x = match self.activation {
@@ -108,12 +125,14 @@ impl ActorCritic {
         let actor = Mlp::new(
             &dims(&config.actor_hidden, dist.head_width()),
             config.activation,
+            config.actor_weights,
             rng,
             device,
         );
         let critic = Mlp::new(
             &dims(&config.critic_hidden, 1),
             config.activation,
+            WeightPrecision::F32,
             rng,
             device,
         );

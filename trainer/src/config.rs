@@ -24,6 +24,19 @@ pub enum DistributionKind {
     Categorical { choices: usize },
 }
 
+/// The numbers the actor's weights are: every forward pass (acting, the update, export) uses them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WeightPrecision {
+    /// Plain f32.
+    #[default]
+    F32,
+    /// Rounded to bfloat16 in the forward pass, gradients passed straight through to f32 master weights
+    /// ([`crate::bf16`]): the exported policy is the network trained, and the agent streams it at 16 bits (a
+    /// 512-256-128 actor in half the time on a core whose L2 cannot hold its f32 weights).
+    Bf16,
+}
+
 /// How the learning rate moves between mini-batches.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "kind")]
@@ -63,6 +76,8 @@ pub struct PpoConfig {
     pub critic_hidden: Vec<usize>,
     pub activation: Activation,
     pub distribution: DistributionKind,
+    /// `"f32"` or `"bf16"` ([`WeightPrecision`]); the critic is always f32.
+    pub actor_weights: WeightPrecision,
     /// Initial standard deviation of the Gaussian policy.
     pub init_std: f32,
     /// Starting learning rate (Adam).
@@ -97,6 +112,7 @@ impl Default for PpoConfig {
             critic_hidden: vec![512, 256, 128],
             activation: Activation::Elu,
             distribution: DistributionKind::Gaussian,
+            actor_weights: WeightPrecision::F32,
             init_std: 1.0,
             learning_rate: 1e-3,
             lr_schedule: LrSchedule::Adaptive(AdaptiveLr::default()),

@@ -19,6 +19,7 @@ pub mod allocator;
 pub mod animation;
 pub mod arm_choice;
 pub mod backend;
+pub mod bf16;
 pub mod categorical;
 pub mod checkpoint;
 pub mod config;

@@ -200,10 +200,10 @@ mod tests {
         }
     }
 
-    #[test]
-    fn ppo_learns_to_reach_the_target() {
+    /// Trains `config` for ITERATIONS and asserts the rollouts and the deterministic policy improved by 60 %.
+    fn assert_learns(config: PpoConfig) {
         let mut env = PointMassEnv::new(64, 1);
-        let mut ppo = Ppo::new(small_config(true), OBS_DIM, ACT_DIM, 0).expect("valid config");
+        let mut ppo = Ppo::new(config, OBS_DIM, ACT_DIM, 0).expect("valid config");
         // Baseline: the untrained policy acting with unit Gaussian noise, i.e. a random policy.
         let random = ppo.collect(&mut env).expect("collect").mean_reward;
         let untrained_eval = evaluate(&ppo, 99);
@@ -224,5 +224,18 @@ mod tests {
             trained_eval > 0.4 * untrained_eval,
             "deterministic {trained_eval:.3} vs untrained {untrained_eval:.3}"
         );
+    }
+
+    #[test]
+    fn ppo_learns_to_reach_the_target() {
+        assert_learns(small_config(true));
+    }
+
+    #[test]
+    fn ppo_learns_with_bf16_actor_weights() {
+        assert_learns(PpoConfig {
+            actor_weights: crate::config::WeightPrecision::Bf16,
+            ..small_config(true)
+        });
     }
 }

@@ -54,3 +54,51 @@ pub fn single_policy(
         meta,
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::WeightPrecision;
+    use crate::point_mass::{PointMassEnv, ACT_DIM, OBS_DIM};
+    use crate::{Ppo, PpoConfig};
+    use agent::policy::synth::SplitMix64;
+
+    #[test]
+    fn the_agent_runs_the_trainers_actor_within_1e_5_with_f32_and_bf16_weights() {
+        for weights in [WeightPrecision::F32, WeightPrecision::Bf16] {
+            let config = PpoConfig {
+                actor_hidden: vec![512, 256, 128],
+                critic_hidden: vec![16],
+                horizon: 8,
+                actor_weights: weights,
+                ..PpoConfig::default()
+            };
+            let mut ppo = Ppo::new(config, OBS_DIM, ACT_DIM, 5).expect("valid config");
+            let mut env = PointMassEnv::new(8, 1);
+            // One update, so that the normaliser holds statistics and the master weights moved off bf16 numbers.
+            ppo.collect(&mut env).expect("collect");
+            ppo.update().expect("update");
+            let controller = Controller::single(
+                to_mlp("actor", &ppo.export_actor().expect("export")).expect("mlp"),
+            );
+            assert_eq!(
+                controller.has_bf16_weights(),
+                weights == WeightPrecision::Bf16,
+                "{weights:?}"
+            );
+
+            let mut rng = SplitMix64::new(11);
+            let obs: Vec<f32> = (0..64 * OBS_DIM).map(|_| 3.0 * rng.next_signed()).collect();
+            let want = ppo.act_deterministic(&obs).expect("act");
+            let mut scratch = controller.scratch();
+            let mut got = vec![0.0; ACT_DIM];
+            for (row, want) in obs.chunks(OBS_DIM).zip(want.chunks(ACT_DIM)) {
+                controller.act(row, &mut scratch, &mut got);
+                assert!(
+                    got.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-5),
+                    "{weights:?}: agent {got:?} vs trainer {want:?}"
+                );
+            }
+        }
+    }
+}

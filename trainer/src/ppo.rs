@@ -254,9 +254,10 @@ impl Ppo {
     /// The actor, its input normalisation and log-std as plain data.
     pub fn export_actor(&self) -> Result<ExportedMlp, PpoError> {
         let mut layers = Vec::with_capacity(self.model.actor.layers.len());
-        for layer in &self.model.actor.layers {
-            // burn stores W as [in, out]; the export is [out][in].
-            let w = read(layer.weight.val().transpose())?;
+        for (i, layer) in self.model.actor.layers.iter().enumerate() {
+            // burn stores W as [in, out]; the export is [out][in]. The weight the forward pass uses (bf16-rounded
+            // for a bf16 actor), so the file holds the network that was trained.
+            let w = read(self.model.actor.weight(i).transpose())?;
             let b = match &layer.bias {
                 Some(b) => b
                     .val()
