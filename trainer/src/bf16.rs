@@ -10,7 +10,7 @@ use burn::tensor::Tensor;
 const SPLIT: f32 = 65_537.0;
 
 /// `w` rounded to 8 significant bits (bf16's precision) with tensor arithmetic: `t = C·w; t − (t − w)` (Veltkamp).
-/// Exact bf16 numbers for every `|w|` between 2^-110 and 2^111; each element rounds to a nearest bf16 number.
+/// Each element becomes a nearest bf16 number (tested for |w| from 3e-30 to 1e30; `C·w` overflows beyond 2^111).
 pub fn rounded(w: Tensor<2>) -> Tensor<2> {
     let t = w.clone().mul_scalar(SPLIT);
     t.clone() - (t - w)

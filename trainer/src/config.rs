@@ -33,7 +33,7 @@ pub enum WeightPrecision {
     F32,
     /// Rounded to bfloat16 in the forward pass, gradients passed straight through to f32 master weights
     /// ([`crate::bf16`]): the exported policy is the network trained, and the agent streams it at 16 bits (a
-    /// 512-256-128 actor in half the time on a core whose L2 cannot hold its f32 weights).
+    /// 512-256-128 actor 1.67× faster on a Zen 2 core, whose L2 cannot hold its f32 weights).
     Bf16,
 }
 

@@ -1,6 +1,6 @@
 //! bfloat16 weights: f32 numbers whose low 16 bits are zero (8 significant bits, f32's range). A policy whose weights
-//! are all such numbers is streamed at 16 bits by the AVX-512 kernel — half the bytes from L2, which bounds batch-1
-//! inference on this hardware — with no change to the function the network computes. The trainer rounds an actor's
+//! are all such numbers is streamed at 16 bits by the AVX-512 and AVX2 kernels — half the bytes, which bounds
+//! batch-1 inference with f32 weights — with no change to the function the network computes. The trainer rounds an actor's
 //! weights with [`round_bf16`] in every forward pass when asked (`actor_weights = "bf16"`), so the network it trains,
 //! evaluates and exports is the one the robot runs.
 

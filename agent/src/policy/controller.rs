@@ -111,7 +111,7 @@ impl Controller {
         Ok(rounded)
     }
 
-    /// Whether every network's weights are bf16 numbers, streamed at 16 bits by the AVX-512 kernel.
+    /// Whether every network's weights are bf16 numbers, streamed at 16 bits by the AVX-512 and AVX2 kernels.
     pub fn has_bf16_weights(&self) -> bool {
         self.networks().all(Mlp::has_bf16_weights)
     }

@@ -302,8 +302,8 @@ unsafe fn forward_avx2_panels<const HALF: bool>(
     let n_panels = y.len() / PANEL;
     let xp = x.as_ptr();
     let half = layer.packed_bf16().as_ptr();
-    // Opaque to LLVM, which would otherwise turn the `and` into a 16-bit blend with zero: on Zen 2 that blend
-    // shares one pipe with the shifts and the kernel ran at 4.6 cycles per row instead of ~2.5.
+    // Opaque to LLVM, which would otherwise turn the `and` into a 16-bit blend with zero (`vpblendw`); on Zen 2 the
+    // `vandps` it emits instead measured 7.97 against 8.27 µs for the 512-256-128 network.
     let mask = _mm256_set1_epi32(std::hint::black_box(0xFFFF_0000_u32) as i32);
     for p in 0..n_panels {
         // SAFETY (whole block): panel p spans n_in·PANEL floats from p·n_in·PANEL, inside `weights` because
@@ -320,8 +320,8 @@ unsafe fn forward_avx2_panels<const HALF: bool>(
             _mm256_load_ps(b.add(24)),
         ];
         let mut odd = [_mm256_setzero_ps(); 4];
-        // Pointers bumped per row rather than indexed: the index arithmetic was a quarter of the loop's instructions,
-        // and with bf16 weights the loop is bound by instructions per cycle, not by L2.
+        // Pointers bumped per row rather than indexed: with bf16 weights the loop is bound by instructions per cycle,
+        // not by L2, and the index arithmetic was 4 of its ~30 instructions per two rows (7.64 -> 7.46 µs).
         let (mut wr, mut hr, mut xr) = (w, h, xp);
         let x_end = xp.add(n_in);
         while xr.add(1) < x_end {

@@ -118,7 +118,8 @@ impl Mlp {
         &self.name
     }
 
-    /// Whether every weight is a bfloat16 number, so the AVX-512 kernel streams them at 16 bits (half the bytes).
+    /// Whether every weight is a bfloat16 number, so the AVX-512 and AVX2 kernels stream them at 16 bits (half the
+    /// bytes).
     /// Biases and the normaliser stay f32 either way.
     pub fn has_bf16_weights(&self) -> bool {
         self.layers.iter().all(PackedLayer::has_bf16)
