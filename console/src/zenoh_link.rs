@@ -67,7 +67,7 @@ impl LinkOptions {
     /// Defaults for the shipped robot, connecting as `operator` with `net`.
     pub fn new(net: NetConfig, operator: &str) -> LinkOptions {
         let tau_limit = sim::Robot::aidin8()
-            .map(|r| r.actuators().torque_limit)
+            .map(|r| r.actuators().max_torque_limit())
             .unwrap_or(FALLBACK_TAU_LIMIT);
         LinkOptions {
             net,

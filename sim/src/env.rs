@@ -144,13 +144,14 @@ impl Env {
         let cfg = self.config.clone();
         let robot = self.world.robot().clone();
         let terrain = self.world.terrain().clone();
-        let body = cfg.randomization.body(&mut self.rng);
+        let body = cfg.randomization.body(&robot, &mut self.rng);
         let kind = cfg.init.kind(&mut self.rng);
         let ground = terrain.height_at(0.0, 0.0);
         for attempt in 0..=cfg.max_init_retries {
             let (pose, q) = cfg.init.sample(kind, &robot, ground, &mut self.rng);
             self.world = World::new(robot.clone(), terrain.clone(), &cfg.physics, body, pose, &q);
-            if attempt == cfg.max_init_retries || !self.world.self_penetrating() {
+            let clear = !self.world.self_penetrating() && !self.world.terrain_penetrating();
+            if attempt == cfg.max_init_retries || clear {
                 break;
             }
         }
@@ -188,7 +189,10 @@ impl Env {
             self.since_push += 1;
             if push_every > 0 && self.since_push >= push_every {
                 self.since_push = 0;
-                let dv = self.config.randomization.push(&mut self.rng);
+                let dv = self
+                    .config
+                    .randomization
+                    .push(self.world.robot(), &mut self.rng);
                 self.world.push(dv);
             }
             if let Err(f) = self.world.step() {

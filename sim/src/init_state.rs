@@ -21,7 +21,8 @@ pub struct InitConfig {
     pub p_standing: f32,
     /// Tilt at most `inverted_max_tilt` from fully inverted (on the back).
     pub p_inverted_drop: f32,
-    /// Base height above the terrain for drops (m), uniform in this range.
+    /// Base height above the terrain for drops, in units of the robot's kinematic standing height, uniform in this
+    /// range (the paper's 0.8–1.0 m on its robot standing at 0.627 m is 1.28–1.6).
     pub drop_height: [f32; 2],
     pub upright_max_tilt: f32,
     /// Largest angle between the base's up axis and straight down, for inverted drops (rad).
@@ -37,7 +38,7 @@ impl Default for InitConfig {
             p_random_drop: 0.9,
             p_upright_drop: 0.0,
             p_standing: 0.1,
-            drop_height: [0.8, 1.0],
+            drop_height: [1.28, 1.6],
             upright_max_tilt: 0.8,
             p_inverted_drop: 0.0,
             inverted_max_tilt: 1.0,
@@ -72,7 +73,7 @@ impl InitConfig {
         let [lo, hi] = self.drop_height;
         if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi && hi <= 10.0) {
             return Err(format!(
-                "init.drop_height must satisfy 0 < min <= max <= 10 m, got {lo}..{hi}"
+                "init.drop_height must satisfy 0 < min <= max <= 10 standing heights, got {lo}..{hi}"
             ));
         }
         for (name, v) in [
@@ -123,7 +124,8 @@ impl InitConfig {
         let yaw = Rotation::from_rotation_z(
             rng.random_range(-std::f32::consts::PI..std::f32::consts::PI),
         );
-        let [lo, hi] = self.drop_height;
+        let h = robot.standing_height();
+        let [lo, hi] = self.drop_height.map(|r| r * h);
         let uniform_q: [f32; NUM_JOINTS] =
             std::array::from_fn(|j| rng.random_range(robot.lower[j]..=robot.upper[j]));
         match kind {
@@ -191,7 +193,8 @@ mod tests {
             if up.z < -0.9 {
                 inverted += 1;
             }
-            assert!((0.8..=1.0).contains(&pose.translation.z));
+            let h = robot.standing_height();
+            assert!((1.28 * h..=1.6 * h).contains(&pose.translation.z));
             for (j, qj) in q.iter().enumerate() {
                 assert!(robot.lower[j] <= *qj && *qj <= robot.upper[j]);
             }

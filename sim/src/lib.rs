@@ -16,6 +16,7 @@ pub mod robot;
 pub mod scene;
 pub mod state;
 pub mod terrain;
+pub mod urdf;
 pub mod vec_env;
 pub mod world;
 
@@ -27,7 +28,7 @@ pub use init_state::{InitConfig, InitKind};
 pub use observation::{build_observation, ObsNoise, OBS_DIM};
 pub use randomization::Randomization;
 pub use rapier3d::math::{Pose, Rotation, Vector};
-pub use robot::{Robot, NUM_JOINTS, NUM_LEGS};
+pub use robot::{OverlappingShapes, Robot, NUM_JOINTS, NUM_LEGS};
 pub use state::RobotState;
 pub use terrain::{Terrain, TerrainConfig};
 pub use vec_env::{Buffers, StepBuffers, VecEnv};

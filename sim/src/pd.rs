@@ -3,34 +3,144 @@
 //! Torques are explicit (computed here, applied as generalised forces), so the applied torque is exactly
 //! `clip(kp·(q_des − q) − kd·q̇)` and readable every physics step; rapier's implicit motors would hide it.
 
+use crate::robot::{NUM_JOINTS, NUM_LEGS};
 use serde::{Deserialize, Serialize};
 
-/// Actuator parameters, shared by all joints of a robot (the robot's TOML `[actuators]` table).
+/// A per-joint value in the robot's TOML: one number for every joint, three for every leg (scap, hip, knee), or
+/// twelve in joint order.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(try_from = "RawPerJoint", into = "RawPerJoint")]
+pub struct PerJoint(pub [f32; NUM_JOINTS]);
+
+#[derive(Clone, Serialize, Deserialize)]
+#[serde(untagged)]
+enum RawPerJoint {
+    One(f32),
+    Many(Vec<f32>),
+}
+
+impl TryFrom<RawPerJoint> for PerJoint {
+    type Error = String;
+    fn try_from(raw: RawPerJoint) -> Result<Self, String> {
+        match raw {
+            RawPerJoint::One(v) => Ok(PerJoint([v; NUM_JOINTS])),
+            RawPerJoint::Many(v) if v.len() == 3 => {
+                Ok(PerJoint(std::array::from_fn(|j| v[j % 3])))
+            }
+            RawPerJoint::Many(v) if v.len() == NUM_JOINTS => {
+                Ok(PerJoint(std::array::from_fn(|j| v[j])))
+            }
+            RawPerJoint::Many(v) => Err(format!(
+                "expected one number, 3 (scap, hip, knee of every leg) or {NUM_JOINTS}, got {} numbers",
+                v.len()
+            )),
+        }
+    }
+}
+
+impl From<PerJoint> for RawPerJoint {
+    fn from(p: PerJoint) -> Self {
+        if p.0.iter().all(|&v| v == p.0[0]) {
+            RawPerJoint::One(p.0[0])
+        } else {
+            RawPerJoint::Many(p.0.to_vec())
+        }
+    }
+}
+
+/// The robot's TOML `[actuators]` table: what the URDF cannot say about the drives.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
-pub struct Actuators {
+pub struct ActuatorConfig {
     pub kp: f32,
     pub kd: f32,
-    pub torque_limit: f32,
-    pub velocity_limit: f32,
-    /// Fraction of `velocity_limit` above which driving torque falls linearly to zero at the limit.
+    /// Peak torque (N·m); the URDF's `<limit effort>` of each joint when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque_limit: Option<PerJoint>,
+    /// Speed limit (rad/s); the URDF's `<limit velocity>` of each joint when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_limit: Option<PerJoint>,
+    /// Fraction of the speed limit above which driving torque falls linearly to zero at the limit.
     pub torque_speed_knee: f32,
     pub armature: f32,
     pub damping: f32,
-    /// Per-leg map from simulated (scap, hip, knee) torques to the real motors' torques.
-    pub torque_map: [[f32; 3]; 3],
+    /// Per-leg map from joint (scap, hip, knee) torques to the motors' torques, for drives that are not one motor
+    /// per joint (e.g. a hip and knee driven in parallel). Absent: every joint is its own motor.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque_map: Option<[[f32; 3]; 3]>,
+    /// Peak torque of the hip motor in motor space (N·m); the hip joint's torque limit when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hip_torque_limit: Option<f32>,
+}
+
+/// The joint actuators of a robot, resolved from its TOML and URDF: gains shared by all joints, limits per joint.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Actuators {
+    pub kp: f32,
+    pub kd: f32,
+    /// Peak torque per joint (N·m).
+    pub torque_limit: [f32; NUM_JOINTS],
+    /// Speed limit per joint (rad/s).
+    pub velocity_limit: [f32; NUM_JOINTS],
+    pub torque_speed_knee: f32,
+    pub armature: f32,
+    pub damping: f32,
+    pub torque_map: Option<[[f32; 3]; 3]>,
     pub hip_torque_limit: f32,
+}
+
+impl ActuatorConfig {
+    /// Resolves the limits against the URDF's per-joint `effort` and `velocity`, and checks every range; the error
+    /// names the bad value.
+    pub fn resolve(
+        &self,
+        urdf_effort: &[f32; NUM_JOINTS],
+        urdf_velocity: &[f32; NUM_JOINTS],
+        joint_names: &[String],
+    ) -> Result<Actuators, String> {
+        let pick = |own: &Option<PerJoint>, urdf: &[f32; NUM_JOINTS], what: &str, attr: &str| {
+            let v = own.as_ref().map_or(*urdf, |p| p.0);
+            match v.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
+                None => Ok(v),
+                Some(j) if own.is_none() => Err(format!(
+                    "joint {:?} has no usable <limit {attr}> in the URDF ({}): give actuators.{what} in the TOML",
+                    joint_names.get(j).map_or("?", |s| s.as_str()),
+                    v[j]
+                )),
+                Some(j) => Err(format!(
+                    "actuators.{what} of joint {:?} must be finite and > 0, got {}",
+                    joint_names.get(j).map_or("?", |s| s.as_str()),
+                    v[j]
+                )),
+            }
+        };
+        let torque_limit = pick(&self.torque_limit, urdf_effort, "torque_limit", "effort")?;
+        let velocity_limit = pick(
+            &self.velocity_limit,
+            urdf_velocity,
+            "velocity_limit",
+            "velocity",
+        )?;
+        let act = Actuators {
+            kp: self.kp,
+            kd: self.kd,
+            torque_limit,
+            velocity_limit,
+            torque_speed_knee: self.torque_speed_knee,
+            armature: self.armature,
+            damping: self.damping,
+            torque_map: self.torque_map,
+            hip_torque_limit: self.hip_torque_limit.unwrap_or(torque_limit[1]),
+        };
+        act.validate()?;
+        Ok(act)
+    }
 }
 
 impl Actuators {
     /// Checks the ranges; returns a description of the first bad value.
     pub fn validate(&self) -> Result<(), String> {
-        let positive = [
-            ("kp", self.kp),
-            ("torque_limit", self.torque_limit),
-            ("velocity_limit", self.velocity_limit),
-            ("hip_torque_limit", self.hip_torque_limit),
-        ];
+        let positive = [("kp", self.kp), ("hip_torque_limit", self.hip_torque_limit)];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("actuators.{name} must be finite and > 0, got {v}"));
@@ -45,42 +155,84 @@ impl Actuators {
                 return Err(format!("actuators.{name} must be finite and >= 0, got {v}"));
             }
         }
+        for (name, v) in [
+            ("torque_limit", &self.torque_limit),
+            ("velocity_limit", &self.velocity_limit),
+        ] {
+            if let Some(j) = v.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
+                return Err(format!(
+                    "actuators.{name}[{j}] must be finite and > 0, got {}",
+                    v[j]
+                ));
+            }
+        }
         if !(0.0..1.0).contains(&self.torque_speed_knee) {
             return Err(format!(
                 "actuators.torque_speed_knee must be in [0, 1), got {}",
                 self.torque_speed_knee
             ));
         }
-        if self.torque_map.iter().flatten().any(|v| !v.is_finite()) {
+        if self
+            .torque_map
+            .iter()
+            .flatten()
+            .flatten()
+            .any(|v| !v.is_finite())
+        {
             return Err("actuators.torque_map has a non-finite entry".into());
         }
         Ok(())
     }
 
-    /// The largest torque magnitude the motor can give in the direction of `tau` at speed `qd`.
+    /// The largest torque magnitude joint `j`'s motor can give in the direction of `tau` at speed `qd`.
     #[inline]
-    pub fn available_torque(&self, tau: f32, qd: f32) -> f32 {
-        let knee = self.torque_speed_knee * self.velocity_limit;
+    pub fn available_torque(&self, j: usize, tau: f32, qd: f32) -> f32 {
+        let (peak, vmax) = (self.torque_limit[j], self.velocity_limit[j]);
+        let knee = self.torque_speed_knee * vmax;
         // Braking (torque against the motion) is never reduced: the motor can always resist.
         if tau * qd <= 0.0 || qd.abs() <= knee {
-            return self.torque_limit;
+            return peak;
         }
-        let frac = (self.velocity_limit - qd.abs()) / (self.velocity_limit - knee);
-        self.torque_limit * frac.clamp(0.0, 1.0)
+        let frac = (vmax - qd.abs()) / (vmax - knee);
+        peak * frac.clamp(0.0, 1.0)
     }
 
-    /// The torque the servo applies for a position target.
+    /// The torque joint `j`'s servo applies for a position target.
     #[inline]
-    pub fn torque(&self, q_des: f32, q: f32, qd: f32) -> f32 {
+    pub fn torque(&self, j: usize, q_des: f32, q: f32, qd: f32) -> f32 {
         let raw = self.kp * (q_des - q) - self.kd * qd;
-        let lim = self.available_torque(raw, qd);
+        let lim = self.available_torque(j, raw, qd);
         raw.clamp(-lim, lim)
     }
 
-    /// Real-motor torques of one leg given the simulated (scap, hip, knee) torques.
+    /// The largest peak torque of any joint (N·m): a scale for plots and penalties.
+    pub fn max_torque_limit(&self) -> f32 {
+        self.torque_limit.iter().fold(0.0, |m, &v| m.max(v))
+    }
+
+    /// Motor torques of one leg given its joint (scap, hip, knee) torques: the joint torques themselves when every
+    /// joint is its own motor.
+    #[inline]
     pub fn real_torques(&self, leg: [f32; 3]) -> [f32; 3] {
-        let t = &self.torque_map;
-        [0, 1, 2].map(|r| t[r][0] * leg[0] + t[r][1] * leg[1] + t[r][2] * leg[2])
+        match &self.torque_map {
+            Some(t) => [0, 1, 2].map(|r| t[r][0] * leg[0] + t[r][1] * leg[1] + t[r][2] * leg[2]),
+            None => leg,
+        }
+    }
+
+    /// Legs whose hip motor is asked for more than its peak torque: the paper's hip-torque-limit event. Only a drive
+    /// with a torque map can be overloaded this way (a joint's own motor is clipped by the servo).
+    #[inline]
+    pub fn hip_overloads(&self, tau: &[f32; NUM_JOINTS]) -> usize {
+        if self.torque_map.is_none() {
+            return 0;
+        }
+        (0..NUM_LEGS)
+            .filter(|l| {
+                let m = self.real_torques([tau[3 * l], tau[3 * l + 1], tau[3 * l + 2]]);
+                m[1].abs() > self.hip_torque_limit
+            })
+            .count()
     }
 }
 
@@ -92,12 +244,12 @@ mod tests {
         Actuators {
             kp: 200.0,
             kd: 3.0,
-            torque_limit: 89.8,
-            velocity_limit: 10.0,
+            torque_limit: [89.8; NUM_JOINTS],
+            velocity_limit: [10.0; NUM_JOINTS],
             torque_speed_knee: 0.6,
             armature: 0.02,
             damping: 0.1,
-            torque_map: [[1.0, 0.0, 0.0], [0.0, 1.0, -1.0], [0.0, 0.0, 1.0]],
+            torque_map: Some([[1.0, 0.0, 0.0], [0.0, 1.0, -1.0], [0.0, 0.0, 1.0]]),
             hip_torque_limit: 89.8,
         }
     }
@@ -105,32 +257,75 @@ mod tests {
     #[test]
     fn pd_law_inside_limits() {
         let a = act();
-        assert!((a.torque(0.1, 0.0, 1.0) - (200.0 * 0.1 - 3.0)).abs() < 1e-5);
+        assert!((a.torque(0, 0.1, 0.0, 1.0) - (200.0 * 0.1 - 3.0)).abs() < 1e-5);
     }
 
     #[test]
     fn clipped_at_peak_torque() {
         let a = act();
-        assert_eq!(a.torque(2.0, 0.0, 0.0), 89.8);
-        assert_eq!(a.torque(-2.0, 0.0, 0.0), -89.8);
+        assert_eq!(a.torque(0, 2.0, 0.0, 0.0), 89.8);
+        assert_eq!(a.torque(0, -2.0, 0.0, 0.0), -89.8);
     }
 
     #[test]
     fn torque_speed_envelope() {
         let a = act();
         // Driving at 8 rad/s (half-way between knee 6 and limit 10): half the peak torque.
-        assert!((a.torque(5.0, 0.0, 8.0) - 44.9).abs() < 1e-3);
+        assert!((a.torque(0, 5.0, 0.0, 8.0) - 44.9).abs() < 1e-3);
         // At and above the speed limit no driving torque is left...
-        assert_eq!(a.torque(5.0, 0.0, 10.0), 0.0);
-        assert_eq!(a.torque(5.0, 0.0, 12.0), 0.0);
+        assert_eq!(a.torque(0, 5.0, 0.0, 10.0), 0.0);
+        assert_eq!(a.torque(0, 5.0, 0.0, 12.0), 0.0);
         // ...but braking still has the full peak.
-        assert_eq!(a.torque(-5.0, 0.0, 12.0), -89.8);
+        assert_eq!(a.torque(0, -5.0, 0.0, 12.0), -89.8);
     }
 
     #[test]
     fn parallel_hip_knee_map() {
         let a = act();
         assert_eq!(a.real_torques([1.0, 10.0, 4.0]), [1.0, 6.0, 4.0]);
+        let mut tau = [0.0; NUM_JOINTS];
+        // Leg 0: hip 100 against knee 5 is 95 on the hip motor (over); leg 2: 100 with the knee 20 is 80 (within).
+        tau[1] = 100.0;
+        tau[2] = 5.0;
+        tau[7] = 100.0;
+        tau[8] = 20.0;
+        assert_eq!(a.hip_overloads(&tau), 1);
+        let direct = Actuators {
+            torque_map: None,
+            ..act()
+        };
+        assert_eq!(direct.real_torques([1.0, 10.0, 4.0]), [1.0, 10.0, 4.0]);
+        assert_eq!(direct.hip_overloads(&tau), 0);
+    }
+
+    #[test]
+    fn limits_per_joint_from_the_urdf_or_the_toml() {
+        let cfg: ActuatorConfig = toml::from_str(
+            "kp = 20.0\nkd = 0.5\ntorque_speed_knee = 0.6\narmature = 0.0\ndamping = 0.0\n\
+             torque_limit = [20.0, 55.0, 55.0]\n",
+        )
+        .unwrap();
+        let names: Vec<String> = (0..NUM_JOINTS).map(|j| format!("j{j}")).collect();
+        let effort = [33.0; NUM_JOINTS];
+        let mut velocity = [21.0; NUM_JOINTS];
+        velocity[3] = 52.4;
+        let a = cfg.resolve(&effort, &velocity, &names).unwrap();
+        assert_eq!(a.torque_limit[3], 20.0);
+        assert_eq!(a.torque_limit[4], 55.0);
+        assert_eq!(a.velocity_limit[3], 52.4);
+        assert_eq!(a.velocity_limit[4], 21.0);
+        assert_eq!(a.hip_torque_limit, 55.0);
+        assert_eq!(a.torque(3, 10.0, 0.0, 0.0), 20.0);
+        velocity[5] = 0.0;
+        let e = cfg.resolve(&effort, &velocity, &names).unwrap_err();
+        assert!(e.contains("\"j5\"") && e.contains("velocity"), "{e}");
+        let e = toml::from_str::<ActuatorConfig>(
+            "kp = 20.0\nkd = 0.5\ntorque_speed_knee = 0.6\narmature = 0.0\ndamping = 0.0\n\
+             torque_limit = [20.0, 55.0]\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("got 2 numbers"), "{e}");
     }
 
     #[test]

@@ -1,12 +1,15 @@
 //! A robot description: the URDF (bodies, joints, limits, collision primitives) plus a TOML beside it for what URDF
-//! cannot say (postures, actuator gains and limits, the hip/knee torque map, the success height).
+//! cannot say (postures, joint order, actuator gains, the success height).
 //!
-//! Any 12-DoF quadruped whose TOML names its joints in the order FL, FR, HL, HR × (scap, hip, knee) loads through here.
+//! Any 12-DoF quadruped whose TOML names its joints in the order FL, FR, HL, HR × (scap, hip, knee) loads through here,
+//! URDFs as vendors publish them included: fixed joints are collapsed into the body they weld (see [`crate::urdf`]),
+//! each joint's torque and speed limits come from its `<limit>` unless the TOML overrides them, and `continuous`
+//! joints work in [−π, π].
 
 use crate::error::{Result, SimError};
-use crate::pd::Actuators;
+use crate::pd::{ActuatorConfig, Actuators};
 use rapier3d::prelude::*;
-use rapier3d_urdf::{UrdfLoaderOptions, UrdfRobot};
+use rapier3d_urdf::{urdf_rs::JointType, UrdfLoaderOptions, UrdfRobot};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -22,12 +25,29 @@ pub struct RobotConfig {
     pub name: String,
     /// Path of the URDF, relative to the TOML file.
     pub urdf: PathBuf,
+    /// The link whose pose is the robot's base pose (any link welded to the trunk: a massless root link is fine).
     pub base_link: String,
     pub joints: Vec<String>,
+    /// The link of each leg that carries the foot's sphere collision shape (a foot link fixed to the shank is fine).
     pub feet: Vec<String>,
     pub postures: Postures,
-    pub actuators: Actuators,
+    pub actuators: ActuatorConfig,
+    #[serde(default)]
     pub task: Task,
+    /// What to do with collision shapes that overlap a shape of another link at the standing posture (rotor
+    /// cylinders inside a trunk box, say): they would be permanent self-contacts.
+    #[serde(default)]
+    pub overlapping_shapes: OverlappingShapes,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OverlappingShapes {
+    /// Refuse the description, naming the shapes.
+    #[default]
+    Refuse,
+    /// Drop the smaller shape of each overlapping pair (it lies inside the other and adds no contact).
+    DropSmaller,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -37,29 +57,44 @@ pub struct Postures {
     pub sitting: [f32; NUM_JOINTS],
 }
 
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Task {
-    /// Base height above the terrain that counts as recovered (m).
-    pub success_height: f32,
+    /// Base height above the terrain that counts as recovered (m); [`DEFAULT_SUCCESS_FRACTION`] of the height the
+    /// robot stands at under its PD servos when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success_height: Option<f32>,
 }
+
+/// The success height as a fraction of the standing height under PD when the TOML gives none: the paper's 0.55 m
+/// on its robot, which stands at 0.607 m.
+pub const DEFAULT_SUCCESS_FRACTION: f32 = 0.9;
 
 /// A loaded robot: its description, joint limits, and a rapier template that each environment clones.
 #[derive(Clone)]
 pub struct Robot {
     pub config: RobotConfig,
-    /// Joint position limits from the URDF, in joint order.
+    /// The actuators with every per-joint limit resolved (TOML over URDF).
+    pub actuators: Actuators,
+    /// Joint position limits from the URDF, in joint order ([−π, π] for a continuous joint).
     pub lower: [f32; NUM_JOINTS],
     pub upper: [f32; NUM_JOINTS],
     pub total_mass: f32,
     /// Base height above flat ground at the standing posture, from forward kinematics (m).
     standing_height: f32,
+    /// Base height the robot settles at standing on flat ground under its PD servos (m).
+    pd_standing_height: f32,
+    success_height: f32,
     pub(crate) template: UrdfRobot,
     /// Index into `template.links` of the base and of each joint's child link, in joint order.
     pub(crate) base_link: usize,
     pub(crate) joint_links: [usize; NUM_JOINTS],
     /// Index into `template.links` of each foot link, and of the foot's sphere among its colliders.
     pub(crate) feet: [(usize, usize); NUM_LEGS],
+    /// Pairs of `template.links` indices joined by a joint (their contacts are off).
+    pub(crate) joined: Vec<(usize, usize)>,
+    /// Link names of `template.links`, for messages.
+    link_names: Vec<String>,
 }
 
 impl std::fmt::Debug for Robot {
@@ -110,12 +145,14 @@ impl Robot {
             name: config.name.clone(),
             message,
         };
-        config.actuators.validate().map_err(bad)?;
-        if !(config.task.success_height.is_finite() && config.task.success_height > 0.0) {
-            return Err(bad(format!(
-                "task.success_height must be > 0, got {}",
-                config.task.success_height
-            )));
+        let bad_urdf = |message: String| SimError::Urdf {
+            path: urdf_path.to_path_buf(),
+            message,
+        };
+        if let Some(h) = config.task.success_height {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(bad(format!("task.success_height must be > 0, got {h}")));
+            }
         }
         if config.joints.len() != NUM_JOINTS {
             return Err(bad(format!(
@@ -129,55 +166,90 @@ impl Robot {
                 config.feet.len()
             )));
         }
+        let collapsed = crate::urdf::collapse(urdf).map_err(bad_urdf)?;
+        let src = &collapsed.robot;
         let options = UrdfLoaderOptions {
             // Contacts between links joined by a joint are off; all other self-contacts stay on.
             enable_joint_collisions: false,
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
+            // Fixed joints are already collapsed; keep every remaining link so indices match `src.links`.
+            squeeze_empty_fixed_links: false,
             ..Default::default()
         };
-        let (template, urdf_robot) =
-            UrdfRobot::from_str(urdf, options, Path::new(".")).map_err(|e| SimError::Urdf {
-                path: urdf_path.to_path_buf(),
-                message: e.to_string(),
-            })?;
-        let link_index = |name: &str| -> Result<usize> {
-            template
-                .links
+        let mut template = UrdfRobot::from_robot(src, options, Path::new("."));
+        let link_names: Vec<String> = template
+            .links
+            .iter()
+            .map(|l| src.links[l.urdf_link_index].name.clone())
+            .collect();
+        let link_index = |name: &str, what: &str| -> Result<usize> {
+            let carrier = collapsed
+                .link_of(name)
+                .ok_or_else(|| bad(format!("{what}: no link named {name:?} in the URDF")))?;
+            Ok(link_names
                 .iter()
-                .position(|l| urdf_robot.links[l.urdf_link_index].name == name)
-                .ok_or_else(|| bad(format!("no link named {name:?} in the URDF")))
+                .position(|n| n == carrier)
+                .expect("every collapsed link is a template link"))
         };
-        let base_link = link_index(&config.base_link)?;
+        let base_link = link_index(&config.base_link, "base_link")?;
+        for (li, l) in template.links.iter().enumerate() {
+            let moving = template.joints.iter().any(|j| j.link2 == li) || li == base_link;
+            let mass = src.links[l.urdf_link_index].inertial.mass.value;
+            if moving && mass <= 0.0 {
+                return Err(bad(format!(
+                    "link {:?} (with everything welded to it) has no mass: a simulated body needs an <inertial>",
+                    link_names[li]
+                )));
+            }
+        }
         let mut joint_links = [0; NUM_JOINTS];
         let mut lower = [0.0; NUM_JOINTS];
         let mut upper = [0.0; NUM_JOINTS];
+        let mut effort = [0.0; NUM_JOINTS];
+        let mut velocity = [0.0; NUM_JOINTS];
         for (i, name) in config.joints.iter().enumerate() {
             let joint = template
                 .joints
                 .iter()
-                .find(|j| urdf_robot.joints[j.urdf_joint_index].name == *name)
-                .ok_or_else(|| bad(format!("no joint named {name:?} in the URDF")))?;
-            let src = &urdf_robot.joints[joint.urdf_joint_index];
-            if !matches!(src.joint_type, rapier3d_urdf::urdf_rs::JointType::Revolute) {
-                return Err(bad(format!("joint {name:?} must be revolute")));
-            }
-            if src.limit.lower.partial_cmp(&src.limit.upper) != Some(std::cmp::Ordering::Less) {
+                .find(|j| src.joints[j.urdf_joint_index].name == *name)
+                .ok_or_else(|| {
+                    bad(format!(
+                        "no revolute or continuous joint named {name:?} in the URDF"
+                    ))
+                })?;
+            let j = &src.joints[joint.urdf_joint_index];
+            let (lo, hi) = match j.joint_type {
+                JointType::Revolute => (j.limit.lower, j.limit.upper),
+                JointType::Continuous => (-std::f64::consts::PI, std::f64::consts::PI),
+                ref t => return Err(bad(format!("joint {name:?} is {t:?}, not revolute"))),
+            };
+            if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
                 return Err(bad(format!(
-                    "joint {name:?} has no valid limits ({} .. {})",
-                    src.limit.lower, src.limit.upper
+                    "joint {name:?} has no valid limits ({lo} .. {hi})"
                 )));
             }
             joint_links[i] = joint.link2;
-            lower[i] = src.limit.lower as f32;
-            upper[i] = src.limit.upper as f32;
+            lower[i] = lo as f32;
+            upper[i] = hi as f32;
+            effort[i] = j.limit.effort as f32;
+            velocity[i] = j.limit.velocity as f32;
         }
+        let actuators = config
+            .actuators
+            .resolve(&effort, &velocity, &config.joints)
+            .map_err(bad)?;
         let mut feet = [(0, 0); NUM_LEGS];
         for (i, name) in config.feet.iter().enumerate() {
-            let link = link_index(name)?;
+            let link = link_index(name, "feet")?;
+            let sources = &collapsed.collision_sources[&link_names[link]];
             let ball = template.links[link]
                 .colliders
                 .iter()
-                .position(|c| c.collider.shape().as_ball().is_some())
+                .enumerate()
+                .position(|(ci, c)| {
+                    sources.get(ci).map(String::as_str) == Some(name.as_str())
+                        && c.collider.shape().as_ball().is_some()
+                })
                 .ok_or_else(|| bad(format!("foot link {name:?} has no sphere collision shape")))?;
             feet[i] = (link, ball);
         }
@@ -194,37 +266,159 @@ impl Robot {
                 }
             }
         }
-        let total_mass = urdf_robot
-            .links
-            .iter()
-            .map(|l| l.inertial.mass.value as f32)
-            .sum();
+        let total_mass = src.links.iter().map(|l| l.inertial.mass.value as f32).sum();
+        let joined = template.joints.iter().map(|j| (j.link1, j.link2)).collect();
+        // Nothing in a template needs its URDF visuals (meshes we do not load).
+        for l in &mut template.links {
+            for c in &mut l.colliders {
+                c.visual = None;
+            }
+        }
         let mut robot = Self {
             config,
+            actuators,
             lower,
             upper,
             total_mass,
             standing_height: 0.0,
+            pd_standing_height: 0.0,
+            success_height: 0.0,
             template,
             base_link,
             joint_links,
             feet,
+            joined,
+            link_names,
         };
+        robot.resolve_overlaps()?;
         robot.standing_height = robot.kinematic_height(&robot.config.postures.standing.clone());
+        robot.pd_standing_height = robot.settle_standing().map_err(|message| SimError::Robot {
+            name: robot.config.name.clone(),
+            message,
+        })?;
+        robot.success_height = robot
+            .config
+            .task
+            .success_height
+            .unwrap_or(DEFAULT_SUCCESS_FRACTION * robot.pd_standing_height);
+        if robot.success_height >= robot.pd_standing_height {
+            return Err(SimError::Robot {
+                name: robot.config.name.clone(),
+                message: format!(
+                    "task.success_height {} m is not below the height it stands at under PD, {:.3} m",
+                    robot.success_height, robot.pd_standing_height
+                ),
+            });
+        }
         Ok(robot)
+    }
+
+    /// Finds collision shapes of links that are not joined to each other but overlap at the standing posture, and
+    /// refuses them or drops the smaller of each pair, as the TOML says.
+    fn resolve_overlaps(&mut self) -> Result<()> {
+        loop {
+            let w = self.posed_world(&self.config.postures.standing.clone());
+            let Some(((l1, c1, v1), (l2, c2, v2))) = w.overlapping_shapes().next() else {
+                return Ok(());
+            };
+            let name = |l: usize, c: usize| format!("link {:?} shape {c}", self.link_names[l]);
+            if self.config.overlapping_shapes == OverlappingShapes::Refuse {
+                return Err(SimError::Robot {
+                    name: self.config.name.clone(),
+                    message: format!(
+                        "{} and {} overlap at the standing posture (a permanent self-contact); set \
+                         overlapping_shapes = \"drop_smaller\" in the TOML to drop the smaller one",
+                        name(l1, c1),
+                        name(l2, c2)
+                    ),
+                });
+            }
+            let (l, c) = if v1 <= v2 { (l1, c1) } else { (l2, c2) };
+            if self.feet.contains(&(l, c)) {
+                return Err(SimError::Robot {
+                    name: self.config.name.clone(),
+                    message: format!(
+                        "the foot sphere {} overlaps {} at the standing posture",
+                        name(l, c),
+                        if (l, c) == (l1, c1) {
+                            name(l2, c2)
+                        } else {
+                            name(l1, c1)
+                        }
+                    ),
+                });
+            }
+            self.template.links[l].colliders.remove(c);
+            for foot in self.feet.iter_mut().filter(|f| f.0 == l && f.1 > c) {
+                foot.1 -= 1;
+            }
+        }
+    }
+
+    /// Stands the robot on flat ground at its standing posture for 1.5 s of PD control and returns the base height
+    /// it settles at; an error if it does not stay up.
+    fn settle_standing(&self) -> std::result::Result<f32, String> {
+        let q = self.config.postures.standing;
+        let mut w = crate::world::World::new(
+            std::sync::Arc::new(self.clone()),
+            crate::terrain::Terrain::Flat,
+            &crate::world::PhysicsParams::default(),
+            crate::world::BodyParams::default(),
+            crate::Pose::from_translation(crate::Vector::new(
+                0.0,
+                0.0,
+                self.standing_height + 0.005,
+            )),
+            &q,
+        );
+        for _ in 0..600 {
+            w.step()
+                .map_err(|f| format!("standing under PD at postures.standing faults: {f:?}"))?;
+        }
+        let h = w.state().height;
+        if !(h > 0.5 * self.standing_height) {
+            return Err(format!(
+                "does not stand under PD at postures.standing: the base sinks to {h:.3} m of {:.3} m \
+                 (gains too soft for the weight?)",
+                self.standing_height
+            ));
+        }
+        Ok(h)
+    }
+
+    /// The base height the robot stands at under its PD servos on flat ground (m).
+    pub fn pd_standing_height(&self) -> f32 {
+        self.pd_standing_height
+    }
+
+    /// The robot upright 10 m above flat ground, joints at `q`, at rest.
+    fn posed_world(&self, q: &[f32; NUM_JOINTS]) -> crate::world::World {
+        crate::world::World::new(
+            std::sync::Arc::new(self.clone()),
+            crate::terrain::Terrain::Flat,
+            &crate::world::PhysicsParams::default(),
+            crate::world::BodyParams::default(),
+            crate::Pose::from_translation(crate::Vector::new(0.0, 0.0, 10.0)),
+            q,
+        )
+    }
+
+    /// Whether template links `a` and `b` are joined by a joint.
+    pub(crate) fn joined(&self, a: usize, b: usize) -> bool {
+        self.joined
+            .iter()
+            .any(|&(p, c)| (p, c) == (a, b) || (c, p) == (a, b))
+    }
+
+    /// Name of a template link.
+    pub fn link_name(&self, link: usize) -> &str {
+        &self.link_names[link]
     }
 
     /// Base height above flat ground when the lowest foot touches it, upright, joints at `q`.
     pub fn kinematic_height(&self, q: &[f32; NUM_JOINTS]) -> f32 {
         let z0 = 10.0;
-        let w = crate::world::World::new(
-            std::sync::Arc::new(self.clone()),
-            crate::terrain::Terrain::Flat,
-            &crate::world::PhysicsParams::default(),
-            crate::world::BodyParams::default(),
-            crate::Pose::from_translation(crate::Vector::new(0.0, 0.0, z0)),
-            q,
-        );
+        let w = self.posed_world(q);
         let lowest = w
             .robot_colliders()
             .filter(|(_, foot)| *foot)
@@ -242,7 +436,7 @@ impl Robot {
     }
 
     pub fn actuators(&self) -> &Actuators {
-        &self.config.actuators
+        &self.actuators
     }
 
     pub fn standing(&self) -> &[f32; NUM_JOINTS] {
@@ -254,7 +448,7 @@ impl Robot {
     }
 
     pub fn success_height(&self) -> f32 {
-        self.config.task.success_height
+        self.success_height
     }
 }
 
@@ -269,7 +463,7 @@ mod tests {
         assert_eq!(r.config.joints[0], "FL_scap");
         assert_eq!(r.config.joints[11], "HR_knee");
         assert_eq!(r.actuators().kp, 200.0);
-        assert_eq!(r.actuators().torque_limit, 89.8);
+        assert_eq!(r.actuators().torque_limit, [89.8; NUM_JOINTS]);
         assert_eq!(r.success_height(), 0.55);
         assert!(
             (0.60..=0.65).contains(&r.standing_height()),
@@ -300,7 +494,7 @@ mod tests {
         let mut c = config();
         c.joints[3] = "nope".into();
         let e = Robot::from_parts(c, &urdf(), p).unwrap_err().to_string();
-        assert!(e.contains("no joint named \"nope\""), "{e}");
+        assert!(e.contains("joint named \"nope\""), "{e}");
 
         let mut c = config();
         c.joints.pop();

@@ -96,7 +96,17 @@ struct ActiveForce {
     steps: u32,
 }
 
+/// A robot collider's `user_data`: this tag, its collider index in the link at bits 32.., its link index at bits
+/// 8..32, and 1 + its leg if it is a foot in the low byte.
 const TAG_ROBOT: u128 = 1 << 64;
+
+fn tag_link(tag: u128) -> usize {
+    ((tag >> 8) & 0xff_ffff) as usize
+}
+
+fn tag_collider(tag: u128) -> usize {
+    ((tag >> 32) & 0xffff_ffff) as usize
+}
 /// A revolute joint's free axis in rapier's spatial layout (coordinate 3): its local AngX.
 const JOINT_AXIS: usize = JointAxis::AngX as usize;
 
@@ -161,7 +171,11 @@ impl World {
                 .cloned()
             {
                 let m = props.mass();
-                let scale = (m + body.base_mass_delta).max(0.1 * m) / m;
+                let scale = if m > 0.0 {
+                    (m + body.base_mass_delta).max(0.1 * m) / m
+                } else {
+                    1.0
+                };
                 let scaled = MassProperties::with_principal_inertia_frame(
                     props.local_com,
                     m * scale,
@@ -175,8 +189,10 @@ impl World {
             for (ci, c) in link.colliders.iter_mut().enumerate() {
                 c.collider.set_friction(body.friction);
                 let leg = robot.feet.iter().position(|&f| f == (li, ci));
-                c.collider.user_data =
-                    TAG_ROBOT | ((li as u128) << 8) | leg.map_or(0, |l| l as u128 + 1);
+                c.collider.user_data = TAG_ROBOT
+                    | ((ci as u128) << 32)
+                    | ((li as u128) << 8)
+                    | leg.map_or(0, |l| l as u128 + 1);
             }
         }
         urdf.append_transform(&base_pose);
@@ -315,7 +331,7 @@ impl World {
         let (q, qd) = self.joints();
         let act = self.robot.actuators();
         for j in 0..NUM_JOINTS {
-            self.tau[j] = act.torque(self.q_des[j], q[j], qd[j]);
+            self.tau[j] = act.torque(j, self.q_des[j], q[j], qd[j]);
             if !self.tau[j].is_finite() {
                 // A non-finite target must never reach the physics.
                 self.tau = [0.0; NUM_JOINTS];
@@ -397,7 +413,11 @@ impl World {
             };
             let (a, b) = (c1.user_data, c2.user_data);
             match (a & TAG_ROBOT != 0, b & TAG_ROBOT != 0) {
-                (true, true) => self_contacts += 1,
+                (true, true) => {
+                    if !self.robot.joined(tag_link(a), tag_link(b)) {
+                        self_contacts += 1;
+                    }
+                }
                 (true, false) | (false, true) => {
                     terrain_contacts += 1;
                     let robot_tag = if a & TAG_ROBOT != 0 { a } else { b };
@@ -476,11 +496,42 @@ impl World {
 
     /// True if two links of the robot overlap (e.g. random joint angles folded one leg into another).
     pub fn self_penetrating(&self) -> bool {
+        self.overlapping_shapes().next().is_some()
+    }
+
+    /// True if a shape of the robot starts inside the terrain (random joint angles can put a foot below the floor
+    /// of a drop).
+    pub fn terrain_penetrating(&self) -> bool {
         self.pw.narrow_phase.contact_pairs().any(|p| {
             let tag = |h| self.pw.colliders.get(h).map_or(0, |c| c.user_data);
-            tag(p.collider1) & TAG_ROBOT != 0
-                && tag(p.collider2) & TAG_ROBOT != 0
-                && p.has_any_active_contact()
+            let robot = (tag(p.collider1) & TAG_ROBOT != 0) as u8
+                + (tag(p.collider2) & TAG_ROBOT != 0) as u8;
+            robot == 1
+                && p.manifolds()
+                    .iter()
+                    .any(|m| m.points.iter().any(|pt| pt.dist < 0.0))
+        })
+    }
+
+    /// Pairs of robot shapes in contact that belong to links not joined to each other, as (link, collider index,
+    /// volume) each. Right after a build the contact pass does not know the joints, so joined links are skipped here.
+    pub(crate) fn overlapping_shapes(
+        &self,
+    ) -> impl Iterator<Item = ((usize, usize, f32), (usize, usize, f32))> + '_ {
+        self.pw.narrow_phase.contact_pairs().filter_map(|p| {
+            let c1 = self.pw.colliders.get(p.collider1)?;
+            let c2 = self.pw.colliders.get(p.collider2)?;
+            let (a, b) = (c1.user_data, c2.user_data);
+            let robot = a & TAG_ROBOT != 0 && b & TAG_ROBOT != 0;
+            if !robot || !p.has_any_active_contact() || self.robot.joined(tag_link(a), tag_link(b))
+            {
+                return None;
+            }
+            let volume = |c: &Collider| c.shape().compute_local_aabb().volume();
+            Some((
+                (tag_link(a), tag_collider(a), volume(c1)),
+                (tag_link(b), tag_collider(b), volume(c2)),
+            ))
         })
     }
 
@@ -543,7 +594,7 @@ mod tests {
     fn joint_torques_are_internal_forces() {
         let mut r = Robot::aidin8().unwrap();
         // Rotor inertia (armature) carries momentum that no link body shows; leave it out of this balance.
-        r.config.actuators.armature = 0.0;
+        r.actuators.armature = 0.0;
         let mut w = floating(r);
         let q = *w.robot.standing();
         let mut t = q;

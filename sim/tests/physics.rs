@@ -92,7 +92,7 @@ fn inverted_drop_from_one_metre_comes_to_rest_within_three_seconds() {
         "lies on its back: {:?}",
         s.projected_gravity
     );
-    assert!(max_tau <= robot.actuators().torque_limit + 1e-4);
+    assert!(max_tau <= robot.actuators().max_torque_limit() + 1e-4);
     assert!(max_qd < 60.0, "joint speeds stayed physical: {max_qd}");
 }
 
@@ -116,8 +116,8 @@ fn applied_torques_never_exceed_the_limit_and_joint_limits_hold() {
         w.set_targets(&[sign * 10.0; NUM_JOINTS]);
         w.step().unwrap();
         for (j, t) in w.torques().iter().enumerate() {
-            assert!(t.abs() <= lim + 1e-4, "joint {j} torque {t}");
-            saturated |= t.abs() >= lim - 1e-3;
+            assert!(t.abs() <= lim[j] + 1e-4, "joint {j} torque {t}");
+            saturated |= t.abs() >= lim[j] - 1e-3;
         }
         let (q, _) = w.joints();
         for (j, &qj) in q.iter().enumerate() {

@@ -37,7 +37,7 @@ impl Start {
 pub struct Trace {
     pub time: Vec<f32>,
     pub height: Vec<f32>,
-    /// |τ_hip − τ_knee| per leg at every policy step.
+    /// The hip motor's torque magnitude per leg at every policy step (|τ_hip − τ_knee| on a parallel drive).
     pub hip_knee: Vec<[f32; NUM_LEGS]>,
     pub hip_limit: f32,
     /// First time the base was back above the success height, upright, after the fall (s).
@@ -98,7 +98,8 @@ pub fn record<A: Act>(
         trace.time.push((k + 1) as f32 * dt);
         trace.height.push(s.height);
         trace.hip_knee.push(std::array::from_fn(|l| {
-            (s.tau[3 * l + 1] - s.tau[3 * l + 2]).abs()
+            let act = robot.actuators();
+            act.real_torques([s.tau[3 * l], s.tau[3 * l + 1], s.tau[3 * l + 2]])[1].abs()
         }));
         let up = s.height > robot.success_height() && s.is_upright(crate::reward::UPRIGHT_TILT);
         fallen |= !up;

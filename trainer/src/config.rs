@@ -45,7 +45,7 @@ pub enum LrSchedule {
     /// rsl_rl's KL rule ([`AdaptiveLr`]).
     Adaptive(AdaptiveLr),
     /// From `learning_rate` at iteration 0 straight down to `final_lr` at `iterations`, then held, so that the last
-    /// iterations take small steps (for the ARS students it did not narrow the seed spread: README, "The full run").
+    /// iterations take small steps (for the ARS students it did not narrow the seed spread: docs/training.md).
     Linear {
         final_lr: f64,
         iterations: u64,

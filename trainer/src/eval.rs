@@ -200,7 +200,6 @@ fn run_episode<A: Act>(
     let level_gz = -FEET_DOWN_TILT.cos();
     let (mut action_rate, mut qdd) = (Moments::default(), Moments::default());
     let kick_step = cfg.kick.as_ref().map(|k| (k.at / dt).round() as usize);
-    let hip_limit = robot.actuators().hip_torque_limit;
     let (mut hip_exceeded, mut leg_steps, mut last_k) = (0u64, 0u64, 0usize);
     for k in 0..steps {
         if kick_step == Some(k) {
@@ -221,9 +220,7 @@ fn run_episode<A: Act>(
         }
         qdd.add(&env.state().qdd);
         let tau = &env.state().tau;
-        hip_exceeded += (0..sim::NUM_LEGS)
-            .filter(|l| (tau[3 * l + 1] - tau[3 * l + 2]).abs() > hip_limit)
-            .count() as u64;
+        hip_exceeded += robot.actuators().hip_overloads(tau) as u64;
         leg_steps += sim::NUM_LEGS as u64;
         // Recovery counts from touchdown: a drop starts above the success height, and half a second of falling
         // and landing on the feet is not a stand-up.

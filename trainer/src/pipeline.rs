@@ -29,8 +29,7 @@ pub const SELECTOR_LR: f64 = 3e-4;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PipelineSizes {
-    /// The two phase-1 skills: their references and rewards learn at different speeds (README, "Where learning
-    /// stands").
+    /// The two phase-1 skills: their references and rewards learn at different speeds (docs/training.md).
     pub standup_iterations: u64,
     pub selfright_iterations: u64,
     pub selector_iterations: u64,

@@ -11,7 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 use sim::pd::Actuators;
-use sim::{RobotState, NUM_JOINTS, NUM_LEGS};
+use sim::{RobotState, NUM_JOINTS};
 
 /// The joint-position kernel K(e, α) = 1 / (e^{αe} + 2 + e^{−αe}) ∈ (0, 0.25].
 pub fn kernel(e: f32, alpha: f32) -> f32 {
@@ -54,9 +54,12 @@ pub fn action(a: &[f32; NUM_JOINTS]) -> f32 {
     a.iter().map(|v| v * v).sum()
 }
 
-/// r_v: Σ_j (|q̇_j| − q̇_lim)² over the joints faster than the limit.
-pub fn joint_speed(qd: &[f32; NUM_JOINTS], limit: f32) -> f32 {
-    qd.iter().map(|v| (v.abs() - limit).max(0.0).powi(2)).sum()
+/// r_v: Σ_j (|q̇_j| − q̇_lim,j)² over the joints faster than their limit.
+pub fn joint_speed(qd: &[f32; NUM_JOINTS], limit: &[f32; NUM_JOINTS]) -> f32 {
+    qd.iter()
+        .zip(limit)
+        .map(|(v, l)| (v.abs() - l).max(0.0).powi(2))
+        .sum()
 }
 
 /// r_acc: ‖q̈‖².
@@ -64,11 +67,10 @@ pub fn joint_acceleration(qdd: &[f32; NUM_JOINTS]) -> f32 {
     qdd.iter().map(|v| v * v).sum()
 }
 
-/// r_lim: number of legs whose |τ_hip − τ_knee| exceeds the real hip motor's limit.
-pub fn hip_torque_limit(tau: &[f32; NUM_JOINTS], limit: f32) -> f32 {
-    (0..NUM_LEGS)
-        .filter(|leg| (tau[3 * leg + 1] - tau[3 * leg + 2]).abs() > limit)
-        .count() as f32
+/// r_lim: number of legs whose hip motor (through the robot's torque map) is asked for more than its peak torque;
+/// always 0 on a robot whose every joint is its own motor.
+pub fn hip_torque_limit(tau: &[f32; NUM_JOINTS], act: &Actuators) -> f32 {
+    act.hip_overloads(tau) as f32
 }
 
 /// Names of the terms, in the order of [`Terms::values`] and of the paper's weight list.
@@ -137,8 +139,9 @@ pub struct RewardSpec {
     pub q_task: [f32; NUM_JOINTS],
     pub alpha: f32,
     pub h_des: f32,
-    pub velocity_limit: f32,
-    pub hip_limit: f32,
+    pub velocity_limit: [f32; NUM_JOINTS],
+    /// The robot's actuators: the hip-torque event maps joint torques to motor torques through them.
+    pub actuators: Actuators,
     /// The policy period Δt that turns per-second weights into a per-step reward.
     pub dt: f32,
     /// SingleNet's staged reward (Smith et al.): the joint-position and base-height terms count only once upright.
@@ -160,7 +163,7 @@ impl RewardSpec {
             alpha,
             h_des,
             velocity_limit: act.velocity_limit,
-            hip_limit: act.hip_torque_limit,
+            actuators: act.clone(),
             dt,
             upright_gate: false,
         }
@@ -174,9 +177,9 @@ impl RewardSpec {
                 base_height(s.height, self.h_des),
                 torque(&s.tau),
                 action(a),
-                joint_speed(&s.qd, self.velocity_limit),
+                joint_speed(&s.qd, &self.velocity_limit),
                 joint_acceleration(&s.qdd),
-                hip_torque_limit(&s.tau, self.hip_limit),
+                hip_torque_limit(&s.tau, &self.actuators),
             ],
             upright: s.is_upright(UPRIGHT_TILT),
         }
@@ -251,7 +254,7 @@ mod tests {
         qd[0] = 12.0;
         qd[1] = -11.0;
         qd[2] = 9.0;
-        assert_eq!(joint_speed(&qd, 10.0), 4.0 + 1.0);
+        assert_eq!(joint_speed(&qd, &[10.0; NUM_JOINTS]), 4.0 + 1.0);
     }
 
     #[test]
@@ -263,7 +266,15 @@ mod tests {
         tau[5] = 80.0; // FR: 0
         tau[10] = -50.0;
         tau[11] = 45.0; // HR: 95 > 89.8
-        assert_eq!(hip_torque_limit(&tau, 89.8), 2.0);
+        let aidin8 = sim::Robot::aidin8().unwrap();
+        assert_eq!(aidin8.actuators().hip_torque_limit, 89.8);
+        assert_eq!(hip_torque_limit(&tau, aidin8.actuators()), 2.0);
+        // Every joint its own motor: no hip motor to overload.
+        let direct = Actuators {
+            torque_map: None,
+            ..aidin8.actuators().clone()
+        };
+        assert_eq!(hip_torque_limit(&tau, &direct), 0.0);
     }
 
     #[test]
@@ -287,8 +298,8 @@ mod tests {
             q_task: [0.0; NUM_JOINTS],
             alpha: 2.0,
             h_des: 0.55,
-            velocity_limit: 10.0,
-            hip_limit: 89.8,
+            velocity_limit: [10.0; NUM_JOINTS],
+            actuators: sim::Robot::aidin8().unwrap().actuators().clone(),
             dt: 0.01,
             upright_gate: false,
         };

@@ -22,6 +22,8 @@ pub struct RobotEnv {
     steps: u64,
     episodes: u64,
     episodes_up: u64,
+    /// `inner.faults()` at the last `drain_stats`.
+    faults_drained: u64,
 }
 
 impl RobotEnv {
@@ -51,6 +53,7 @@ impl RobotEnv {
             steps: 0,
             episodes: 0,
             episodes_up: 0,
+            faults_drained: 0,
         })
     }
 
@@ -129,7 +132,13 @@ impl VecEnv for RobotEnv {
             ));
         }
         out.push(("episodes".into(), self.episodes as f64));
-        out.push(("sim_faults".into(), self.inner.faults() as f64));
+        let faults = self.inner.faults();
+        out.push(("sim_faults".into(), faults as f64));
+        out.push((
+            "sim_fault_rate".into(),
+            (faults - self.faults_drained) as f64 / n,
+        ));
+        self.faults_drained = faults;
         self.term_sums = [0.0; 8];
         self.reward_sum = 0.0;
         self.steps = 0;

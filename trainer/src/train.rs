@@ -51,7 +51,18 @@ pub enum TrainError {
     SkillNotSingle,
     #[error("warm start: {0}")]
     Config(String),
+    #[error(
+        "iteration {iteration}: {:.1} % of the environment steps faulted in the physics (limit {:.1} %): the robot \
+         description or the randomisation makes the simulation blow up (a body without mass, gains too stiff for \
+         the time step?), and training on reset episodes teaches nothing",
+        100.0 * rate,
+        100.0 * MAX_FAULT_RATE
+    )]
+    Faults { iteration: u64, rate: f64 },
 }
+
+/// Fraction of environment steps that may end in a physics fault (and a reset) before training stops.
+pub const MAX_FAULT_RATE: f64 = 0.01;
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> TrainError + '_ {
     move |source| TrainError::Io {
@@ -301,6 +312,14 @@ pub fn run_stage(
             .iter()
             .map(|(k, v)| (k.clone(), serde_json::json!(v)))
             .collect();
+        if let Some(rate) = stats.get("sim_fault_rate").and_then(|v| v.as_f64()) {
+            if rate > MAX_FAULT_RATE {
+                return Err(TrainError::Faults {
+                    iteration: it,
+                    rate,
+                });
+            }
+        }
         let sps = per_iter as f64 / (c.seconds + u.seconds);
         let up_rate = stats.get("episode_end_up_rate").and_then(|v| v.as_f64());
         let line = serde_json::json!({

@@ -1,6 +1,6 @@
 //! The interface between PPO and a batch of environments stepped together.
 
-/// A batch of `num_envs` environments stepped in lock-step. The lead implements it for the robot sim;
+/// A batch of `num_envs` environments stepped in lock-step. [`crate::robot_env::RobotEnv`] implements it for the robot sim;
 /// [`crate::point_mass::PointMassEnv`] is the in-crate test task.
 pub trait VecEnv {
     fn num_envs(&self) -> usize;

@@ -121,3 +121,22 @@ fn a_warm_start_imitates_a_policy_file_and_a_missing_one_is_named() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// A robot whose physics faults on every step (a NaN gain stands in for a body without mass) must not train on
+/// endless resets: the run stops after the first iteration and says why.
+#[test]
+fn a_run_whose_physics_faults_stops_with_the_reason() {
+    let out = std::env::temp_dir().join(format!("ars-train-faults-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut robot = Robot::aidin8().unwrap();
+    robot.actuators.kp = f32::NAN;
+    let mut a = args(&out, false, 3);
+    a.robot = Arc::new(robot);
+    let e = train(&a, &AtomicBool::new(false), |_| {}).unwrap_err();
+    assert!(
+        matches!(e, TrainError::Faults { iteration: 1, rate } if rate > 0.9),
+        "{e}"
+    );
+    assert!(e.to_string().contains("faulted in the physics"), "{e}");
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -8,7 +8,7 @@
 //! `--trusted-keys` (a `.pub` file or a directory of them) makes the agent run only signed policies: a `--policy`
 //! needs a valid `<policy>.sig` beside it (an unsigned shipped default is skipped) and every upload must carry a
 //! signature by one of the keys. Without
-//! it, unsigned policies are accepted as before.
+//! it, unsigned policies are accepted and signatures are not checked.
 
 use std::path::PathBuf;
 use std::sync::Arc;

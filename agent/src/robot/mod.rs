@@ -50,9 +50,9 @@ pub struct RobotInfo {
     /// PD gains of the servo `write` feeds (N·m/rad, N·m·s/rad): the torque soft limit needs them.
     pub kp: f32,
     pub kd: f32,
-    /// Peak joint torque (N·m) and speed (rad/s) of the motors.
-    pub torque_limit: f32,
-    pub velocity_limit: f32,
+    /// Peak torque (N·m) and speed (rad/s) of each joint's motor.
+    pub torque_limit: [f32; NUM_JOINTS],
+    pub velocity_limit: [f32; NUM_JOINTS],
     /// Base height that counts as standing again after a fall (m).
     pub success_height: f32,
 }

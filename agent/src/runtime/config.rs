@@ -32,14 +32,19 @@ impl Default for SoftLimits {
     }
 }
 
+/// The default fallen height as a fraction of the success height (0.3 m on the 0.55 m success height of the paper's
+/// robot): a base that low is on the ground whatever its tilt.
+pub const FALLEN_HEIGHT_FRACTION: f32 = 0.55;
+
 /// When the robot counts as fallen and as recovered.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FallDetection {
     /// Base tilt from upright (deg, from projected gravity) beyond which the robot has fallen.
     pub max_tilt_deg: f32,
-    /// Base height (m) below which the robot has fallen, whatever its tilt.
-    pub min_height: f32,
+    /// Base height (m) below which the robot has fallen, whatever its tilt; [`FALLEN_HEIGHT_FRACTION`] of the
+    /// robot's success height when absent.
+    pub min_height: Option<f32>,
     /// Recovered: tilt below this (deg) and height at least the robot's success height, held for `hold_s`.
     pub recovered_tilt_deg: f32,
     pub hold_s: f32,
@@ -49,7 +54,7 @@ impl Default for FallDetection {
     fn default() -> Self {
         Self {
             max_tilt_deg: 60.0,
-            min_height: 0.3,
+            min_height: None,
             recovered_tilt_deg: 20.0,
             hold_s: 0.5,
         }
@@ -141,11 +146,10 @@ impl RuntimeConfig {
                 f.recovered_tilt_deg, f.max_tilt_deg
             ));
         }
-        if !(f.min_height.is_finite() && f.min_height >= 0.0) {
-            return Err(format!(
-                "fall.min_height must be >= 0, got {}",
-                f.min_height
-            ));
+        if let Some(h) = f.min_height {
+            if !(h.is_finite() && h >= 0.0) {
+                return Err(format!("fall.min_height must be >= 0, got {h}"));
+            }
         }
         if !(f.hold_s.is_finite() && (0.0..=10.0).contains(&f.hold_s)) {
             return Err(format!(

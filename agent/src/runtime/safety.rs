@@ -21,11 +21,11 @@ pub enum FallUpdate {
 pub struct Safety {
     lower: [f32; NUM_JOINTS],
     upper: [f32; NUM_JOINTS],
-    velocity: f32,
+    velocity: [f32; NUM_JOINTS],
     velocity_hold_s: f64,
     /// Robot time since which some joint has been driven over `velocity` without a break.
     over_since: Option<f64>,
-    torque: f32,
+    torque: [f32; NUM_JOINTS],
     kp: f32,
     kd: f32,
     /// −g_z thresholds: cos of the tilts.
@@ -44,15 +44,19 @@ impl Safety {
         Safety {
             lower: info.lower.map(|l| l + m),
             upper: info.upper.map(|u| u - m),
-            velocity: limits.velocity.unwrap_or(1.5 * info.velocity_limit),
+            velocity: limits
+                .velocity
+                .map_or(info.velocity_limit.map(|v| 1.5 * v), |v| [v; NUM_JOINTS]),
             velocity_hold_s: limits.velocity_hold_s as f64,
             over_since: None,
-            torque: limits.torque.unwrap_or(info.torque_limit),
+            torque: limits.torque.map_or(info.torque_limit, |t| [t; NUM_JOINTS]),
             kp: info.kp,
             kd: info.kd,
             fallen_below: fall.max_tilt_deg.to_radians().cos(),
             upright_above: fall.recovered_tilt_deg.to_radians().cos(),
-            min_height: fall.min_height,
+            min_height: fall
+                .min_height
+                .unwrap_or(super::config::FALLEN_HEIGHT_FRACTION * info.success_height),
             success_height: info.success_height,
             hold_s: fall.hold_s as f64,
             fallen_at: None,
@@ -65,8 +69,9 @@ impl Safety {
         for (j, target) in q_des.iter_mut().enumerate() {
             let mut t = target.clamp(self.lower[j], self.upper[j]);
             let tau = self.kp * (t - s.q[j]) - self.kd * s.qd[j];
-            if tau.abs() > self.torque {
-                t = s.q[j] + (tau.clamp(-self.torque, self.torque) + self.kd * s.qd[j]) / self.kp;
+            let lim = self.torque[j];
+            if tau.abs() > lim {
+                t = s.q[j] + (tau.clamp(-lim, lim) + self.kd * s.qd[j]) / self.kp;
             }
             *target = t;
         }
@@ -79,7 +84,7 @@ impl Safety {
         if let Some(j) = s.qd.iter().position(|v| v.is_nan()) {
             return Some((j, s.qd[j]));
         }
-        let driven = |j: usize| s.qd[j].abs() > self.velocity && s.tau[j] * s.qd[j] > 0.0;
+        let driven = |j: usize| s.qd[j].abs() > self.velocity[j] && s.tau[j] * s.qd[j] > 0.0;
         let Some(j) = (0..NUM_JOINTS)
             .filter(|&j| driven(j))
             .max_by(|&a, &b| s.qd[a].abs().total_cmp(&s.qd[b].abs()))
@@ -143,8 +148,8 @@ mod tests {
             upper: [1.0; NUM_JOINTS],
             kp: 100.0,
             kd: 2.0,
-            torque_limit: 50.0,
-            velocity_limit: 10.0,
+            torque_limit: [50.0; NUM_JOINTS],
+            velocity_limit: [10.0; NUM_JOINTS],
             success_height: 0.5,
         }
     }
