@@ -1,5 +1,5 @@
 //! The app state machine driven by actions, updates and outcomes: the right request for each key, and
-//! confirmation where the brief asks for it.
+//! confirmation before the actions that need it (rearm, deploy, rollback).
 
 use std::path::PathBuf;
 use std::time::Duration;

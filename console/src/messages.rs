@@ -1,7 +1,7 @@
 //! What crosses the FleetLink seam: state samples, events, operator commands, replies, logs and deploys.
 //!
-//! These mirror the agent's wire messages (issue 5) without depending on the wire: the Zenoh client the lead
-//! plugs in converts its payloads into these, and the console never sees bytes.
+//! These mirror the agent's wire messages (`agent::protocol`) without depending on the wire: `ZenohLink` converts
+//! the payloads into these (`wire_map`), so the rest of the console never sees bytes.
 
 use std::fmt;
 use std::path::PathBuf;

@@ -376,7 +376,7 @@ impl Robot {
                 .map_err(|f| format!("standing under PD at postures.standing faults: {f:?}"))?;
         }
         let h = w.state().height;
-        if !(h > 0.5 * self.standing_height) {
+        if h.is_nan() || h <= 0.5 * self.standing_height {
             return Err(format!(
                 "does not stand under PD at postures.standing: the base sinks to {h:.3} m of {:.3} m \
                  (gains too soft for the weight?)",

@@ -141,7 +141,7 @@ fn continuous_joints_work_in_one_turn() {
     .unwrap();
     assert_eq!(r.lower[3], -std::f32::consts::PI);
     assert_eq!(r.upper[3], std::f32::consts::PI);
-    assert_eq!(r.lower[0], -0.802851455917);
+    assert_eq!(r.lower[0], -0.802_851_455_917_f64 as f32);
 }
 
 /// A shape of the thigh inside the trunk box (as a rotor housing would be) is a permanent self-contact: refused with

@@ -21,10 +21,11 @@ pub struct Start {
 }
 
 impl Start {
-    /// Upside down, legs in the standing posture, 0.6 m up: the hardest start of the paper's random drops.
+    /// Upside down, legs in the standing posture, at the standing height: the hardest start of the paper's random
+    /// drops.
     pub fn inverted(robot: &Robot) -> Self {
         Self {
-            height: 0.6,
+            height: robot.standing_height(),
             roll: std::f32::consts::PI,
             pitch: 0.0,
             q: *robot.standing(),

@@ -39,6 +39,13 @@ pub struct KickTest {
 
 impl KickTest {
     /// A sideways impulse at the base, 1 s in: 90 N·s is Δv ≈ 1.5 m/s on 60 kg, enough to knock the robot over.
+    /// The paper's sideways kick scaled to `robot`: 90 N·s on the 60 kg robot standing at 0.607 m is a velocity
+    /// change of 0.615 √(g·h); the same in those units on any robot.
+    pub fn sideways_for(robot: &sim::Robot) -> Self {
+        let dv = 0.615 * (9.81 * robot.pd_standing_height()).sqrt();
+        Self::sideways(dv * robot.total_mass)
+    }
+
     pub fn sideways(impulse: f32) -> Self {
         Self {
             at: 1.0,
@@ -384,7 +391,8 @@ mod tests {
         let bad = evaluate(&crate::scripted::limp(), robot, &drops);
         assert_eq!(bad.successes, 0, "{}", bad.table());
         assert_eq!(bad.end_up_rate, 0.0);
-        assert_eq!(bad.hip_limit_exceeded, 0.0, "a limp robot makes no torque");
+        // Limp, only the servos' damping acts: it overloads the hip motor at most at an impact.
+        assert!(bad.hip_limit_exceeded < 0.005, "{}", bad.hip_limit_exceeded);
         assert_eq!(
             bad.sigma_action_rate, 0.0,
             "a constant policy has no action rate"

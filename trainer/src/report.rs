@@ -67,6 +67,9 @@ pub struct Row {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Report {
     pub episodes: usize,
+    /// Base height that counts as recovered (m).
+    #[serde(default)]
+    pub success_height: f32,
     pub table: Vec<Row>,
     /// Kick test from standing: (policy, share up at the end, σ action rate, σ joint acceleration).
     pub kick: Vec<(String, f64, f64, f64)>,
@@ -234,7 +237,7 @@ pub fn report(
         episodes,
         init: InitKind::Standing,
         seed: EVAL_SEED,
-        kick: Some(KickTest::sideways(90.0)),
+        kick: Some(KickTest::sideways_for(&robot)),
         ..Default::default()
     };
     let kick = [("Baseline", &base), ("ARS", ars)]
@@ -304,6 +307,7 @@ pub fn report(
 
     let report = Report {
         episodes,
+        success_height: robot.success_height(),
         table,
         kick,
         stairs,
@@ -336,11 +340,11 @@ fn final_up_rate(run: &Path) -> Option<f64> {
 
 pub fn markdown(r: &Report) -> String {
     let mut s = format!(
-        "# ARS evaluation\n\n{} random drops (inverted included) per policy and seed; success = base above 0.55 m \
+        "# ARS evaluation\n\n{} random drops (inverted included) per policy and seed; success = base above {:.2} m \
          within 5 s, held 0.5 s. Paper (Table 4) beside ours.\n\n\
          | policy | success % (ours) | paper | µs/inference (ours) | paper | σ action rate | paper | σ joint acc | paper |\n\
          |---|---|---|---|---|---|---|---|---|\n",
-        r.episodes
+        r.episodes, r.success_height
     );
     for row in &r.table {
         let p = PAPER_TABLE4

@@ -107,7 +107,7 @@ fn args(policy: &Path, to: &str, canary: Option<(&str, u32, f64)>, eps: &[&Strin
                     falls,
                     recover_timeout: Duration::from_secs_f64(timeout),
                     settle: Duration::from_millis(50),
-                    ..CanaryPlan::default()
+                    ..CanaryPlan::for_robot(&robot())
                 },
             )
         }),

@@ -24,14 +24,15 @@ pub struct CanaryPlan {
     pub settle: Duration,
 }
 
-impl Default for CanaryPlan {
-    /// Three drops from 0.6 m onto the back (rolled 180°), 15 s each.
-    fn default() -> CanaryPlan {
+impl CanaryPlan {
+    /// Three drops onto the back (rolled 180°) from the robot's standing height (0.63 m for the 60 kg robot),
+    /// 15 s each.
+    pub fn for_robot(robot: &sim::Robot) -> CanaryPlan {
         CanaryPlan {
             falls: 3,
             recover_timeout: Duration::from_secs(15),
             drop: sim::Disturbance::Drop {
-                height: 0.6,
+                height: robot.standing_height(),
                 rpy: [std::f32::consts::PI, 0.0, 0.0],
                 q: None,
             },

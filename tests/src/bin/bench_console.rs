@@ -1,4 +1,4 @@
-//! `bench_console`: the console over the network, for issue 6's scale figures. N fake-backend agents (default 50, each
+//! `bench_console`: the console over the network, at fleet scale. N fake-backend agents (default 50, each
 //! publishing state at 50 Hz) and one `ars-router` run as processes on loopback; this process is the console: its
 //! real `ZenohLink` (a Zenoh client of the router) feeds the real UI loop (`console::runtime::run`), which draws into a
 //! ratatui `TestBackend` at the console's normal frame rate (20 frames/s).

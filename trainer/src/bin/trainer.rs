@@ -306,7 +306,7 @@ fn push(a: PushCli) -> Result<()> {
             agent::client::CanaryPlan {
                 falls: a.falls,
                 recover_timeout: secs("recover-timeout", a.recover_timeout)?,
-                ..Default::default()
+                ..agent::client::CanaryPlan::for_robot(&robot)
             },
         )),
         None => None,
