@@ -145,6 +145,9 @@ pub struct UiArgs {
 
 #[derive(Debug, Args)]
 pub struct DemoArgs {
+    /// The robot description (TOML) the simulated robots run; default: the shipped aidin8.
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
     /// Simulated robots (ids r1..rN).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u16).range(1..=50))]
     pub robots: u16,

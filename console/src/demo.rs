@@ -50,6 +50,8 @@ pub enum DemoError {
 #[derive(Clone, Debug)]
 pub struct DemoOptions {
     pub robots: usize,
+    /// The robot description every simulated agent runs (its TOML).
+    pub robot: PathBuf,
     /// A policy file to run; `None` looks for the best available one ([`find_policy`]).
     pub policy: Option<PathBuf>,
     pub state_hz: f64,
@@ -65,6 +67,7 @@ impl Default for DemoOptions {
     fn default() -> DemoOptions {
         DemoOptions {
             robots: 3,
+            robot: sim::Robot::shipped_dir().join("aidin8.toml"),
             policy: None,
             state_hz: 50.0,
             log_dir: None,
@@ -146,7 +149,7 @@ fn free_endpoint() -> Result<String, DemoError> {
 impl DemoFleet {
     /// Starts robots `r1..rN`, each standing, with the chosen policy loaded (if any).
     pub async fn start(opts: &DemoOptions) -> Result<DemoFleet, DemoError> {
-        let model = Arc::new(sim::Robot::aidin8()?);
+        let model = Arc::new(sim::Robot::load(&opts.robot)?);
         let spec = RobotSpec {
             name: model.name().to_string(),
             obs_dim: sim::OBS_DIM,
@@ -157,7 +160,9 @@ impl DemoFleet {
                 path: path.clone(),
                 origin: "given",
             }),
-            None => find_policy(&default_roots()),
+            // A policy found by itself must be for this robot (the shipped ones are for aidin8).
+            None => find_policy(&default_roots())
+                .filter(|found| PolicyFile::load(&found.path, &spec).is_ok()),
         };
         let mut fleet = DemoFleet {
             agents: Vec::with_capacity(opts.robots),

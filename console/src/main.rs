@@ -85,6 +85,10 @@ async fn demo(cli: &Cli, args: &DemoArgs) -> anyhow::Result<Exit> {
     let policy = (!args.ui.policy.is_empty()).then(|| args.ui.policy.clone().into());
     let mut opts = DemoOptions {
         robots: usize::from(args.robots),
+        robot: args
+            .robot
+            .clone()
+            .unwrap_or_else(|| DemoOptions::default().robot),
         policy,
         log_dir: args.record_dir.clone(),
         auto_recover: args.auto_recover,

@@ -174,3 +174,18 @@ async fn headless_demo_reports_two_robots_online() {
     assert!(summary.samples.iter().all(|(_, n)| *n > 10), "{text}");
     assert!(text.contains("online: 2 of 2"), "{text}");
 }
+
+/// A published robot runs in the demo; the shipped policies are for another robot, so none is loaded for it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn headless_demo_runs_another_robot_without_a_foreign_policy() {
+    let opts = DemoOptions {
+        robots: 1,
+        robot: sim::Robot::shipped_dir().join("a1.toml"),
+        ..DemoOptions::default()
+    };
+    let mut out = Vec::new();
+    let summary = headless(&opts, 2.0, &mut out).await.expect("demo runs");
+    let text = String::from_utf8_lossy(&out);
+    assert_eq!(summary.online, 1, "{text}");
+    assert!(summary.policy.is_none(), "{text}");
+}

@@ -450,6 +450,26 @@ impl Robot {
     pub fn success_height(&self) -> f32 {
         self.success_height
     }
+
+    /// Which way each leg's knee bends, read off the standing posture: −1 where the knee angle is negative (its
+    /// extension is toward +), +1 where it is positive. Scripted references move hips and knees in this sense, so
+    /// the same numbers fold or extend every leg alike, whichever way its knee points.
+    pub fn knee_bend(&self) -> [f32; NUM_LEGS] {
+        std::array::from_fn(|leg| {
+            if self.standing()[3 * leg + 2] < 0.0 {
+                -1.0
+            } else {
+                1.0
+            }
+        })
+    }
+
+    /// Clamps joint targets into the joints' position limits.
+    pub fn clamp_to_limits(&self, q: &mut [f32; NUM_JOINTS]) {
+        for (j, v) in q.iter_mut().enumerate() {
+            *v = v.clamp(self.lower[j], self.upper[j]);
+        }
+    }
 }
 
 #[cfg(test)]

@@ -28,6 +28,13 @@ pub struct EvalConfig {
     /// The kick test (paper Fig. 3): this disturbance at `at` seconds; `end_up_rate` is then the measure.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kick: Option<KickTest>,
+    /// Ground friction coefficient (the randomisation's range is 0.5–1.25; nominal 0.8).
+    #[serde(default = "nominal_friction")]
+    pub friction: f32,
+}
+
+fn nominal_friction() -> f32 {
+    Randomization::none().friction[0]
 }
 
 /// A disturbance part-way through each episode.
@@ -38,8 +45,7 @@ pub struct KickTest {
 }
 
 impl KickTest {
-    /// A sideways impulse at the base, 1 s in: 90 N·s is Δv ≈ 1.5 m/s on 60 kg, enough to knock the robot over.
-    /// The paper's sideways kick scaled to `robot`: 90 N·s on the 60 kg robot standing at 0.607 m is a velocity
+    /// A sideways impulse at the base, 1 s in: the paper's sideways kick scaled to `robot`: 90 N·s on the 60 kg robot standing at 0.607 m is a velocity
     /// change of 0.615 √(g·h); the same in those units on any robot.
     pub fn sideways_for(robot: &sim::Robot) -> Self {
         let dv = 0.615 * (9.81 * robot.pd_standing_height()).sqrt();
@@ -69,6 +75,7 @@ impl Default for EvalConfig {
             seed: 1_000_000,
             starts: InitConfig::default(),
             kick: None,
+            friction: nominal_friction(),
         }
     }
 }
@@ -275,7 +282,10 @@ pub fn evaluate<A: Act>(controller: &A, robot: Arc<Robot>, cfg: &EvalConfig) -> 
             p_inverted_drop: one_hot(InitKind::InvertedDrop),
             ..cfg.starts.clone()
         },
-        randomization: Randomization::none(),
+        randomization: Randomization {
+            friction: [cfg.friction; 2],
+            ..Randomization::none()
+        },
         noise: ObsNoise::default(),
         ..Default::default()
     });

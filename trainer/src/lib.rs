@@ -3,7 +3,8 @@
 //!
 //! The robot side: [`task`] (paper tasks as TOML), [`reward`] (Table 1, one function per term), [`robot_env`]
 //! (the sim as a PPO environment), [`preset`] (`cpu`, `paper`, `tiny`), [`train`] (the loop behind `trainer train`),
-//! [`eval`] (success rate and smoothness in the agent's runtime) and [`policy_io`] (export to the agent format).
+//! [`eval`] (success rate and smoothness in the agent's runtime), [`judge`] (the same evaluation in MuJoCo, a second
+//! physics engine) and [`policy_io`] (export to the agent format).
 //!
 //! The learning core: [`ppo::Ppo`] (rsl_rl semantics, paper Table 3) over any
 //! [`vec_env::VecEnv`], with Gaussian and categorical action heads, observation normalisation,
@@ -33,6 +34,7 @@ pub mod gae;
 pub mod gaussian;
 pub mod grad_clip;
 pub mod imitation;
+pub mod judge;
 pub mod keys;
 pub mod loss;
 pub mod normalizer;
@@ -55,6 +57,7 @@ pub mod storage;
 pub mod task;
 pub mod tilt_switch;
 pub mod train;
+pub mod tune;
 pub mod update;
 pub mod vec_env;
 

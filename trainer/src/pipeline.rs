@@ -51,6 +51,10 @@ pub struct PipelineSizes {
     /// their iterations ([`LrSchedule::Linear`]).
     #[serde(default)]
     pub student_final_learning_rate: Option<f64>,
+    /// Tune the stand-up reference's balance gains to the robot before the stand-up stage ([`crate::tune`]),
+    /// starting from the preset's `warm_start.balance`. None: the preset's gains as they are.
+    #[serde(default)]
+    pub tune_reference: Option<crate::tune::TuneConfig>,
 }
 
 impl PipelineSizes {
@@ -73,6 +77,9 @@ impl PipelineSizes {
         }
         if let Some(w) = &self.selector_warm_start {
             w.validate("pipeline.selector_warm_start")?;
+        }
+        if let Some(t) = &self.tune_reference {
+            t.validate().map_err(|e| format!("pipeline.{e}"))?;
         }
         for (name, lr) in [
             ("student_learning_rate", self.student_learning_rate),
@@ -180,6 +187,15 @@ pub trait Observer {
         differs: Option<&str>,
     );
     fn iteration(&mut self, progress: &Progress);
+    /// A candidate of the reference search (step `index` of `steps`) and the best so far.
+    fn tuning(
+        &mut self,
+        _index: usize,
+        _steps: usize,
+        _candidate: &crate::tune::Candidate,
+        _best: &crate::tune::Candidate,
+    ) {
+    }
 }
 
 /// The record of a pipeline run, `pipeline.json` in its output directory.
@@ -236,6 +252,10 @@ pub fn run_pipeline(
         source,
     })?;
     let stages = plan(&sizes);
+    let tuned = match &sizes.tune_reference {
+        Some(t) => Some(tuned_reference(preset, t, out, &robot, observer)?),
+        None => None,
+    };
     let mut record = PipelineRecord {
         preset: preset_label.to_string(),
         stages: Vec::new(),
@@ -249,7 +269,12 @@ pub fn run_pipeline(
             record.stages.push(stage_record(planned, Some(summary)));
             continue;
         }
-        let stage = build_stage(planned, preset, preset_label, &dir, out, &robot, &sizes)?;
+        let mut stage = build_stage(planned, preset, preset_label, &dir, out, &robot, &sizes)?;
+        if let (StageKind::Skill { task: "standup" }, Some(t), Some(w)) =
+            (&planned.kind, &tuned, stage.preset.warm_start.as_mut())
+        {
+            w.balance = t.best.balance;
+        }
         observer.stage_started(index, stages.len(), planned, stage.resume);
         let summary = run_stage(&stage, stop, |p| observer.iteration(p))?;
         let stopped = summary.stopped_early;
@@ -261,6 +286,50 @@ pub fn run_pipeline(
     }
     record.complete = true;
     write_record(out, &record)?;
+    Ok(record)
+}
+
+/// The file the reference search writes into the pipeline's output.
+pub const TUNED_REFERENCE: &str = "reference-tune.json";
+
+/// The stand-up reference's search, run once and kept in `out/reference-tune.json` (a later run reuses it).
+fn tuned_reference(
+    preset: &Preset,
+    cfg: &crate::tune::TuneConfig,
+    out: &Path,
+    robot: &Arc<Robot>,
+    observer: &mut dyn Observer,
+) -> Result<crate::tune::TuneRecord, TrainError> {
+    let path = out.join(TUNED_REFERENCE);
+    let io = |source| TrainError::Io {
+        path: path.clone(),
+        source,
+    };
+    if let Ok(text) = std::fs::read_to_string(&path) {
+        let record: crate::tune::TuneRecord = serde_json::from_str(&text).map_err(|e| {
+            io(std::io::Error::other(format!(
+                "not a reference search: {e}"
+            )))
+        })?;
+        if record.robot == robot.name() && &record.config == cfg {
+            return Ok(record);
+        }
+    }
+    let start = preset
+        .warm_start
+        .as_ref()
+        .map(|w| w.balance)
+        .unwrap_or_default();
+    let task = TaskConfig::resolve("standup")?;
+    let record = crate::tune::tune_balance(robot, &task, start, cfg, |i, c, b| {
+        observer.tuning(i, cfg.steps, c, b)
+    })
+    .map_err(TrainError::Config)?;
+    let text = serde_json::to_string_pretty(&record).map_err(|e| io(std::io::Error::other(e)))?;
+    agent::atomic_file::write(&path, text.as_bytes()).map_err(|e| TrainError::Io {
+        path: e.path,
+        source: e.source,
+    })?;
     Ok(record)
 }
 
@@ -411,6 +480,7 @@ mod tests {
             selector_warm_start: None,
             student_learning_rate: None,
             student_final_learning_rate: None,
+            tune_reference: None,
         }
     }
 

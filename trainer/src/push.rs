@@ -7,6 +7,9 @@
 //!
 //! A report file older than the policy file is stale (it cannot be about these bytes) and is not used.
 //!
+//! With a [`SecondEngine`] (`--engine mujoco`) the policy must also reach `--min-success` in MuJoCo, judged there and
+//! then by [`crate::judge`]: evidence from a second physics engine that the skill is not an artefact of the first.
+//!
 //! Then the rollout of [`agent::client::Client::rollout`]: the canary first (deploy, K falls it must recover from,
 //! rollback on failure), then everyone else. A `<policy>.sig` beside the policy is sent along when present (robots with
 //! trusted keys refuse a policy without one).
@@ -19,6 +22,9 @@ use agent::net_config::NetConfig;
 use agent::policy::signature::signature_path;
 use agent::policy::{PolicyError, PolicyFile, PolicySignature, RobotSpec, SignatureError};
 use agent::protocol::{KeyError, RobotId};
+
+pub use crate::judge::SecondEngine;
+use crate::judge::{judge, JudgeError};
 
 /// The default `--min-success`.
 pub const DEFAULT_MIN_SUCCESS: f64 = 0.5;
@@ -54,6 +60,8 @@ pub enum PushError {
     NoRobots(Duration),
     #[error("{0}")]
     Client(#[from] ClientError),
+    #[error("second engine: {0}")]
+    Judge(#[from] JudgeError),
 }
 
 /// Where the evaluation that let the policy through came from.
@@ -90,6 +98,8 @@ pub struct PushArgs {
     /// The canary and what it must survive.
     pub canary: Option<(RobotId, CanaryPlan)>,
     pub min_success: f64,
+    /// Also require `min_success` in a second physics engine.
+    pub second_engine: Option<SecondEngine>,
     pub spec: RobotSpec,
     pub net: NetConfig,
     pub operator: String,
@@ -104,6 +114,8 @@ pub struct PushArgs {
 pub struct PushReport {
     pub policy_id: String,
     pub evidence: EvalEvidence,
+    /// The second engine's verdict, when the gate asked for one.
+    pub second_engine: Option<EvalEvidence>,
     pub signed_by: Option<String>,
     pub outcomes: Vec<RobotOutcome>,
 }
@@ -219,6 +231,31 @@ pub fn check_eval(
     Ok(e)
 }
 
+/// The second engine's gate: the policy judged in MuJoCo now, at or above `min_success`.
+pub fn check_second_engine(
+    path: &Path,
+    engine: &SecondEngine,
+    min_success: f64,
+) -> Result<EvalEvidence, PushError> {
+    if !(0.0..=1.0).contains(&min_success) {
+        return Err(PushError::BadThreshold(min_success));
+    }
+    let report = judge(&engine.robot_toml, path, &engine.judge)?;
+    let e = EvalEvidence {
+        source: format!("MuJoCo {} ({} drops)", report.version, report.episodes),
+        success_rate: report.success_rate,
+        episodes: Some(report.episodes as u64),
+    };
+    if e.success_rate.is_nan() || e.success_rate < min_success {
+        return Err(PushError::BelowThreshold {
+            source_name: e.source,
+            rate: 100.0 * e.success_rate,
+            min: 100.0 * min_success,
+        });
+    }
+    Ok(e)
+}
+
 /// The id robots will report: the training run name, else the file stem (as the console does).
 pub fn policy_id(path: &Path, file: &PolicyFile) -> String {
     file.training().run_name.clone().unwrap_or_else(|| {
@@ -243,6 +280,21 @@ pub async fn push(args: &PushArgs) -> Result<PushReport, PushError> {
     })?;
     let file = PolicyFile::from_bytes(&bytes, &args.spec).map_err(bad)?;
     let evidence = check_eval(&args.policy, &file, args.min_success)?;
+    let second_engine = match args.second_engine.clone() {
+        // Seconds of simulation in another process: off the runtime's worker threads.
+        Some(engine) => {
+            let (path, min) = (args.policy.clone(), args.min_success);
+            let judged =
+                tokio::task::spawn_blocking(move || check_second_engine(&path, &engine, min))
+                    .await
+                    .map_err(|e| JudgeError::Failed {
+                        status: "the judge's thread panicked".into(),
+                        stderr: e.to_string(),
+                    })?;
+            Some(judged?)
+        }
+        None => None,
+    };
     let sig_path = signature_path(&args.policy);
     let signature = if sig_path.exists() {
         Some(PolicySignature::load(&sig_path)?)
@@ -309,6 +361,7 @@ pub async fn push(args: &PushArgs) -> Result<PushReport, PushError> {
     Ok(PushReport {
         policy_id,
         evidence,
+        second_engine,
         signed_by: signature.map(|s| s.key_id),
         outcomes,
     })

@@ -34,6 +34,11 @@ pub enum ReportError {
     Missing(PathBuf),
     #[error(transparent)]
     Policy(#[from] agent::policy::PolicyError),
+    #[error("{policy}: {source}")]
+    Judge {
+        policy: PathBuf,
+        source: crate::judge::JudgeError,
+    },
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
@@ -62,6 +67,9 @@ pub struct Row {
     pub sigma_joint_acceleration_per_joint: Vec<f64>,
     pub hip_limit_exceeded: f64,
     pub evals: Vec<EvalReport>,
+    /// The same policies judged in MuJoCo, one per run (empty without a second engine).
+    #[serde(default)]
+    pub mujoco: Vec<crate::judge::JudgeReport>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -73,6 +81,9 @@ pub struct Report {
     pub table: Vec<Row>,
     /// Kick test from standing: (policy, share up at the end, σ action rate, σ joint acceleration).
     pub kick: Vec<(String, f64, f64, f64)>,
+    /// The kick's sideways impulse (N·s), scaled to the robot.
+    #[serde(default)]
+    pub kick_impulse: f32,
     /// ARS on stairs: (rise m, success mean, std).
     pub stairs: Vec<(f32, f64, f64)>,
     /// (run, share of leg-steps over the hip limit) for ARS and ARS without the hip term.
@@ -169,6 +180,7 @@ fn row(policy: &str, runs: Vec<String>, evals: Vec<EvalReport>, timing: (f64, f6
         sigma_joint_acceleration_per_joint: per_joint(&|e| &e.sigma_joint_acceleration_per_joint),
         hip_limit_exceeded: avg(&|e| e.hip_limit_exceeded),
         evals,
+        mujoco: Vec::new(),
     }
 }
 
@@ -186,6 +198,7 @@ pub fn report(
     dest: &Path,
     robot: Arc<Robot>,
     episodes: usize,
+    second_engine: Option<&crate::judge::SecondEngine>,
 ) -> Result<Report, ReportError> {
     std::fs::create_dir_all(dest).map_err(io(dest))?;
     crate::plot::use_embedded_font(dest)?;
@@ -230,6 +243,21 @@ pub fn report(
             })
             .collect::<Result<Vec<_>, ReportError>>()?;
         table.push(row(label, runs, evals, timing));
+    }
+    if let Some(engine) = second_engine {
+        let cfg = crate::judge::JudgeConfig {
+            episodes,
+            seed: EVAL_SEED,
+            ..engine.judge.clone()
+        };
+        for row in &mut table {
+            for r in &row.runs {
+                let policy = stage_policy(run, r);
+                let judged = crate::judge::judge(&engine.robot_toml, &policy, &cfg)
+                    .map_err(|source| ReportError::Judge { policy, source })?;
+                row.mujoco.push(judged);
+            }
+        }
     }
     let ars = &first["ars"];
 
@@ -305,11 +333,19 @@ pub fn report(
         .collect();
     draw_per_joint(&table, &dest.join("fig2-smoothness.png"))?;
 
+    let kick_impulse = match &kick_cfg.kick {
+        Some(KickTest {
+            disturbance: sim::Disturbance::Impulse { impulse, .. },
+            ..
+        }) => impulse[1].abs(),
+        _ => 0.0,
+    };
     let report = Report {
         episodes,
         success_height: robot.success_height(),
         table,
         kick,
+        kick_impulse,
         stairs,
         hip_ablation,
         imitation_ablation,
@@ -358,7 +394,31 @@ pub fn markdown(r: &Report) -> String {
             row.sigma_action_rate, p[4], row.sigma_joint_acceleration, p[5]
         );
     }
-    s += "\n## Kick from standing (90 N·s sideways at 1 s)\n\n| policy | up at the end % | σ action rate | σ joint acc |\n|---|---|---|---|\n";
+    if r.table.iter().any(|row| !row.mujoco.is_empty()) {
+        s += "\n## The same policies in MuJoCo\n\nThe same drops, judged in MuJoCo on the same URDF (`docs/mujoco.md`).\n\n\
+              | policy | success % (rapier) | MuJoCo | σ action rate (rapier) | MuJoCo | σ joint acc (rapier) | MuJoCo |\n\
+              |---|---|---|---|---|---|---|\n";
+        for row in &r.table {
+            let m = &row.mujoco;
+            let (success, spread) =
+                mean_std(&m.iter().map(|j| 100.0 * j.success_rate).collect::<Vec<_>>());
+            let ar = mean_std(&m.iter().map(|j| j.sigma_action_rate).collect::<Vec<_>>()).0;
+            let qdd = mean_std(
+                &m.iter()
+                    .map(|j| j.sigma_joint_acceleration)
+                    .collect::<Vec<_>>(),
+            )
+            .0;
+            s += &format!(
+                "| {} | {:.1} ± {:.1} | {success:.1} ± {spread:.1} | {:.3} | {ar:.3} | {:.2} | {qdd:.2} |\n",
+                row.policy, row.success_mean, row.success_std, row.sigma_action_rate, row.sigma_joint_acceleration
+            );
+        }
+    }
+    s += &format!(
+        "\n## Kick from standing ({:.0} N·s sideways at 1 s)\n\n| policy | up at the end % | σ action rate | σ joint acc |\n|---|---|---|---|\n",
+        r.kick_impulse
+    );
     for (name, up, ar, qdd) in &r.kick {
         s += &format!("| {name} | {:.1} | {ar:.3} | {qdd:.2} |\n", 100.0 * up);
     }

@@ -34,7 +34,7 @@ pub struct RollOverConfig {
     pub push_above: f32,
     /// |g_y| below which the body counts as level and rolls over its left side.
     pub level_band: f32,
-    /// Hip angle of a leg pointing at the ground when on the back (front legs; the hind legs mirror it).
+    /// Hip angle of a leg pointing at the ground when on the back (in the leg's bend sense, as `tip`).
     pub push_hip: f32,
     /// Knee fold of a pushing leg: folded, the knee reaches the ground first and the hip lifts the body around it.
     pub push_knee: f32,
@@ -46,7 +46,7 @@ pub struct RollOverConfig {
     /// before it is tipped; a roll that stalls up there brings the low side back to push and tries again).
     pub lift_tolerance: f32,
     pub rolling_below: f32,
-    /// Hip of the low side's legs once folded out of the way on the back (front legs; the hind legs mirror it).
+    /// Hip of the low side's legs once folded out of the way on the back (in the leg's bend sense).
     pub fold_hip: f32,
     /// The low side on its side: scapula outward and knee while it levers the body up.
     pub lever_scap: f32,
@@ -57,7 +57,8 @@ pub struct RollOverConfig {
     pub gain: f32,
     /// Roll (degrees) above which the legs hold `tip` instead of the lift-and-sweep; 180 turns the tip off.
     pub tip_above: f32,
-    /// Joint angles of the tip posture, in joint order (FL, FR, HL, HR × scapula, hip, knee).
+    /// Joint angles of the tip posture, in joint order (FL, FR, HL, HR × scapula, hip, knee); hips and knees in the
+    /// leg's bend sense, as for a knee bent to negative angles (mirrored on a leg whose knee bends the other way).
     pub tip: [f32; NUM_JOINTS],
 }
 
@@ -65,8 +66,8 @@ pub struct RollOverConfig {
 const TIP: [f32; NUM_JOINTS] = [
     0.45, 2.6, -2.8, // FL
     -0.12, 2.51, -2.7, // FR
-    -0.31, -1.86, 2.8, // HL
-    -0.7, 1.8, 1.42, // HR
+    -0.31, 1.86, -2.8, // HL
+    -0.7, -1.8, -1.42, // HR
 ];
 
 impl Default for RollOverConfig {
@@ -184,34 +185,52 @@ impl RollOverConfig {
     }
 }
 
-/// The reference, with the robot's postures it folds into and extends to.
+/// The reference, with the robot's postures it folds into and extends to, its knees' bend sense and its joint
+/// limits (every target is clamped into them).
 #[derive(Clone, Debug)]
 pub struct RollOver {
     config: RollOverConfig,
     sitting: [f32; NUM_JOINTS],
     standing: [f32; NUM_JOINTS],
+    /// Per leg, +1 where the knee bends to negative angles (the sense the angles are written in), −1 elsewhere.
+    out: [f32; NUM_LEGS],
+    lower: [f32; NUM_JOINTS],
+    upper: [f32; NUM_JOINTS],
 }
 
 /// +1 for a left leg, −1 for a right one; +1 front, −1 hind (joint order FL, FR, HL, HR).
+#[cfg(test)]
 fn side_front(leg: usize) -> (f32, f32) {
-    (
-        if leg.is_multiple_of(2) { 1.0 } else { -1.0 },
-        if leg < 2 { 1.0 } else { -1.0 },
-    )
+    (side(leg), if leg < 2 { 1.0 } else { -1.0 })
+}
+
+fn side(leg: usize) -> f32 {
+    if leg.is_multiple_of(2) {
+        1.0
+    } else {
+        -1.0
+    }
 }
 
 impl RollOver {
-    pub fn new(
-        config: RollOverConfig,
-        sitting: &[f32; NUM_JOINTS],
-        standing: &[f32; NUM_JOINTS],
-    ) -> Result<Self, String> {
+    pub fn new(config: RollOverConfig, robot: &sim::Robot) -> Result<Self, String> {
         config.validate()?;
         Ok(Self {
             config,
-            sitting: *sitting,
-            standing: *standing,
+            sitting: *robot.sitting(),
+            standing: *robot.standing(),
+            out: robot.knee_bend().map(|b| -b),
+            lower: robot.lower,
+            upper: robot.upper,
         })
+    }
+
+    /// Joint targets into the joints' limits.
+    fn clamped(&self, mut q: [f32; NUM_JOINTS]) -> [f32; NUM_JOINTS] {
+        for (j, v) in q.iter_mut().enumerate() {
+            *v = v.clamp(self.lower[j], self.upper[j]);
+        }
+        q
     }
 
     pub fn config(&self) -> &RollOverConfig {
@@ -231,18 +250,22 @@ impl RollOver {
         };
         let mut out = self.sitting;
         if roll < c.sit_above {
-            return out;
+            return self.clamped(out);
         }
         if roll >= c.tip_above {
-            return c.tip;
+            for (j, v) in out.iter_mut().enumerate() {
+                let sense = if j % 3 == 0 { 1.0 } else { self.out[j / 3] };
+                *v = sense * c.tip[j];
+            }
+            return self.clamped(out);
         }
         let lifted = (0..NUM_LEGS).all(|leg| {
-            let (side, front) = side_front(leg);
-            (side == low_side && roll < c.rolling_below)
-                || front * q[3 * leg + 1] > c.push_hip - c.lift_tolerance
+            (side(leg) == low_side && roll < c.rolling_below)
+                || self.out[leg] * q[3 * leg + 1] > c.push_hip - c.lift_tolerance
         });
         for leg in 0..NUM_LEGS {
-            let (side, front) = side_front(leg);
+            // `front` is the hip's and knee's sense: the angles are written for a knee bent to negative angles.
+            let (side, front) = (side(leg), self.out[leg]);
             let high = side != low_side;
             let pose = |p: &[f32; NUM_JOINTS]| [p[3 * leg], p[3 * leg + 1], p[3 * leg + 2]];
             let (sit, stand) = (pose(&self.sitting), pose(&self.standing));
@@ -274,7 +297,7 @@ impl RollOver {
             };
             out[3 * leg..3 * leg + 3].copy_from_slice(&leg_q);
         }
-        out
+        self.clamped(out)
     }
 }
 
@@ -298,7 +321,7 @@ mod tests {
     use std::sync::Arc;
 
     fn reference(robot: &Robot) -> RollOver {
-        RollOver::new(RollOverConfig::default(), robot.sitting(), robot.standing()).unwrap()
+        RollOver::new(RollOverConfig::default(), robot).unwrap()
     }
 
     /// The reference with the lift-and-sweep on the back instead of the tip posture.
@@ -307,7 +330,7 @@ mod tests {
             tip_above: 180.0,
             ..Default::default()
         };
-        RollOver::new(config, robot.sitting(), robot.standing()).unwrap()
+        RollOver::new(config, robot).unwrap()
     }
 
     /// An observation with this projected gravity and these joint angles, everything else zero.
@@ -379,16 +402,26 @@ mod tests {
         let robot = Robot::aidin8().unwrap();
         let r = reference(&robot);
         let c = *r.config();
+        // The tip is written for knees bent to negative angles: aidin8's hind knees bend the other way.
+        let bend = robot.knee_bend();
+        let mut tip = c.tip;
+        for (j, v) in tip.iter_mut().enumerate() {
+            if j % 3 != 0 {
+                *v *= -bend[j / 3];
+            }
+        }
+        assert_eq!(bend, [-1.0, -1.0, 1.0, 1.0]);
+        assert_eq!(&tip[6..], &[-0.31, -1.86, 2.8, -0.7, 1.8, 1.42]);
         for deg in [c.tip_above, 150.0, 180.0] {
             let a = deg.to_radians();
             let t = r.targets(&obs([0.0, a.sin(), -a.cos()], robot.sitting()));
-            assert_eq!(t, c.tip, "rolled {deg}°");
+            assert_eq!(t, tip, "rolled {deg}°");
         }
         // Just below: on the side, as without the tip.
         let a = (c.tip_above - 1.0).to_radians();
         let o = obs([0.0, -a.sin(), -a.cos()], robot.sitting());
         assert_eq!(r.targets(&o), sweeping(&robot).targets(&o));
-        assert_ne!(r.targets(&o), c.tip);
+        assert_ne!(r.targets(&o), tip);
     }
 
     #[test]

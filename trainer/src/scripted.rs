@@ -3,12 +3,13 @@
 
 use agent::policy::{Activation, Controller, Layer, Mlp};
 use sim::observation::layout;
-use sim::{ACTION_DIM, NUM_JOINTS, OBS_DIM};
+use sim::{ACTION_DIM, NUM_JOINTS, NUM_LEGS, OBS_DIM};
 
 /// A linear policy that drives every joint straight to `posture`: a = gain·(q* − q), so that with the action scale
 /// 0.1 and gain 10 the PD target is the posture itself (until the action clip bounds each step's move).
 pub fn pose_tracker(name: &str, posture: &[f32; NUM_JOINTS], gain: f32) -> Controller {
-    balance_tracker(name, posture, gain, Balance::default())
+    // No levelling and no crouch: the knees' sense plays no part.
+    balance_tracker(name, posture, gain, Balance::default(), &[1.0; NUM_LEGS])
 }
 
 /// How far the legs swing with the base's tilt: the leg angle that keeps a leg vertical in the world is −roll at the
@@ -26,7 +27,8 @@ pub struct Balance {
     /// foot under it), s = +1 left / −1 right, f = +1 front / −1 hind: the low side pushes, the high side gives.
     pub level: f32,
     /// Hip and knee offsets (rad) added to the posture of the front legs: a crouched stance lowers the centre of mass
-    /// and leaves the knees room to extend when levelling.
+    /// and leaves the knees room to extend when levelling. In the leg's bend sense: as written for a knee bent to
+    /// negative angles, mirrored for one bent to positive angles (a negative knee offset folds either).
     pub crouch_front: [f32; 2],
     /// The same for the hind legs.
     pub crouch_hind: [f32; 2],
@@ -87,26 +89,30 @@ impl Balance {
 
 /// [`pose_tracker`] whose target posture, crouched by `balance`'s offsets, leans the legs against the tilt:
 /// q* + crouch + (k_roll·g_y at each scapula, −k_pitch·g_x at each hip). A posture held with the legs fixed in the
-/// body frame topples once the centre of mass leaves the ±0.22 m stance (≈ 20° of roll at 0.6 m); legs kept under
-/// the body in the world do not.
+/// body frame topples once the centre of mass leaves the stance (≈ 20° of roll for the 60 kg robot); legs kept
+/// under the body in the world do not. `bend` is each leg's knee sense ([`sim::Robot::knee_bend`]): the levelling
+/// and the crouch move hips and knees in it, so that one set of numbers serves knees pointing either way.
 pub fn balance_tracker(
     name: &str,
     posture: &[f32; NUM_JOINTS],
     gain: f32,
     balance: Balance,
+    bend: &[f32; NUM_LEGS],
 ) -> Controller {
     let mut weights = vec![0.0; ACTION_DIM * OBS_DIM];
     let mut bias = vec![0.0; ACTION_DIM];
     for j in 0..ACTION_DIM {
-        weights[j * OBS_DIM + layout::Q + j] = -gain;
-        bias[j] = gain * (posture[j] + balance.crouch(j));
         let leg = j / 3;
+        // The leg's extension sense: + for a knee bent to negative angles.
+        let out = -bend[leg];
+        weights[j * OBS_DIM + layout::Q + j] = -gain;
+        bias[j] = gain * (posture[j] + out * balance.crouch(j));
         let side = if leg % 2 == 0 { 1.0 } else { -1.0 };
         let front = if leg < 2 { 1.0 } else { -1.0 };
-        // Extending a front leg opens its knee toward 0 (+) and its hip toward 0 (−); a hind leg the other way.
+        // Extending a leg opens its knee toward 0 and turns its hip back by half, keeping the foot under the hip.
         let extend = match j % 3 {
-            1 => -0.5 * front,
-            2 => front,
+            1 => -0.5 * out,
+            2 => out,
             _ => 0.0,
         };
         weights[j * OBS_DIM + layout::GRAVITY + 1] += gain * balance.level * extend * side;
@@ -168,7 +174,7 @@ mod tests {
             level: 3.0,
             ..Balance::default()
         };
-        let c = balance_tracker("b", robot.standing(), 10.0, b);
+        let c = balance_tracker("b", robot.standing(), 10.0, b, &robot.knee_bend());
         // Standing on the posture, the base rolled left side up (g_y < 0) and pitched nose down (g_x > 0).
         let (gx, gy) = (0.1f32, -0.2f32);
         let mut obs = [0.0; OBS_DIM];
@@ -204,23 +210,68 @@ mod tests {
             crouch_hind: [0.3, 0.15],
             ..Balance::default()
         };
-        let c = balance_tracker("c", robot.standing(), 10.0, b);
-        // Level and on the posture: the target is the posture plus the offsets, the scapulae untouched.
-        let mut obs = [0.0; OBS_DIM];
-        obs[layout::Q..layout::Q + NUM_JOINTS].copy_from_slice(robot.standing());
-        obs[layout::GRAVITY + 2] = -1.0;
-        let mut a = [0.0; ACTION_DIM];
-        c.act(&obs, &mut c.scratch(), &mut a);
-        let want = [
-            0.0, -0.1, -0.2, 0.0, -0.1, -0.2, 0.0, 0.3, 0.15, 0.0, 0.3, 0.15,
-        ];
-        for j in 0..NUM_JOINTS {
-            let got = a[j] * sim::action::ACTION_SCALE;
-            assert!(
-                (got - want[j]).abs() < 1e-5,
-                "joint {j}: {got} vs {}",
-                want[j]
-            );
+        // Level and on the posture: the target is the posture plus the offsets, the scapulae untouched; the hind
+        // knees bend the other way (positive angles), so their offsets are mirrored.
+        let offsets = |robot: &sim::Robot| {
+            let c = balance_tracker("c", robot.standing(), 10.0, b, &robot.knee_bend());
+            let mut obs = [0.0; OBS_DIM];
+            obs[layout::Q..layout::Q + NUM_JOINTS].copy_from_slice(robot.standing());
+            obs[layout::GRAVITY + 2] = -1.0;
+            let mut a = [0.0; ACTION_DIM];
+            c.act(&obs, &mut c.scratch(), &mut a);
+            a.map(|v| v * sim::action::ACTION_SCALE)
+        };
+        let check = |got: [f32; NUM_JOINTS], want: [f32; NUM_JOINTS]| {
+            for j in 0..NUM_JOINTS {
+                assert!(
+                    (got[j] - want[j]).abs() < 1e-5,
+                    "joint {j}: {got:?} vs {want:?}"
+                );
+            }
+        };
+        check(
+            offsets(&robot),
+            [
+                0.0, -0.1, -0.2, 0.0, -0.1, -0.2, 0.0, -0.3, -0.15, 0.0, -0.3, -0.15,
+            ],
+        );
+        // All four of the A1's knees bend to negative angles: every leg takes the offsets as written.
+        let a1 = sim::Robot::load(sim::Robot::shipped_dir().join("a1.toml")).unwrap();
+        assert_eq!(a1.knee_bend(), [-1.0; 4]);
+        check(
+            offsets(&a1),
+            [
+                0.0, -0.1, -0.2, 0.0, -0.1, -0.2, 0.0, 0.3, 0.15, 0.0, 0.3, 0.15,
+            ],
+        );
+    }
+
+    #[test]
+    fn the_levelling_extends_the_low_legs_whichever_way_the_knees_point() {
+        // Rolled left side down (g_y > 0, gravity toward the left): the left legs extend (knees toward 0), the right
+        // legs give.
+        let b = Balance {
+            level: 3.0,
+            ..Balance::default()
+        };
+        for name in ["aidin8.toml", "a1.toml", "anymal_b.toml"] {
+            let robot = sim::Robot::load(sim::Robot::shipped_dir().join(name)).unwrap();
+            let c = balance_tracker("l", robot.standing(), 10.0, b, &robot.knee_bend());
+            let mut obs = [0.0; OBS_DIM];
+            obs[layout::Q..layout::Q + NUM_JOINTS].copy_from_slice(robot.standing());
+            obs[layout::GRAVITY..layout::GRAVITY + 3].copy_from_slice(&[0.0, 0.2, -0.98]);
+            let mut a = [0.0; ACTION_DIM];
+            c.act(&obs, &mut c.scratch(), &mut a);
+            for leg in 0..4 {
+                let knee = robot.standing()[3 * leg + 2];
+                let moved = knee + a[3 * leg + 2] * sim::action::ACTION_SCALE;
+                let left = leg % 2 == 0;
+                assert_eq!(
+                    moved.abs() < knee.abs(),
+                    left,
+                    "{name} leg {leg}: knee {knee} -> {moved}"
+                );
+            }
         }
     }
 

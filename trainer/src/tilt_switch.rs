@@ -179,7 +179,13 @@ mod tests {
 
     /// Two skills told apart by their output: trackers of two different postures.
     fn skill(posture: f32) -> Controller {
-        balance_tracker("t", &[posture; sim::NUM_JOINTS], 1.0, Balance::default())
+        balance_tracker(
+            "t",
+            &[posture; sim::NUM_JOINTS],
+            1.0,
+            Balance::default(),
+            &[1.0; sim::NUM_LEGS],
+        )
     }
 
     fn switch() -> TiltSwitch {

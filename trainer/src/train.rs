@@ -457,10 +457,10 @@ fn warm_start_teacher(
             &task.q_task(robot),
             10.0,
             w.balance,
+            &robot.knee_bend(),
         ))),
         Reference::RollOver => Box::new(PolicyTeacher::new(
-            RollOver::new(w.roll_over, robot.sitting(), robot.standing())
-                .map_err(TrainError::Config)?,
+            RollOver::new(w.roll_over, robot).map_err(TrainError::Config)?,
         )),
         Reference::TiltSwitch => Box::new(
             crate::tilt_switch::TiltChoiceTeacher::new(w.tilt_switch)

@@ -82,6 +82,12 @@ fn the_pipeline_runs_every_stage_skips_finished_ones_and_resumes_a_stopped_one()
     );
     assert_eq!(seen.started.len(), stages.len() - 4);
     assert!(out.join("pipeline.json").exists());
+    // The stand-up reference was searched once, before the first stage, and kept.
+    let tuned: trainer::tune::TuneRecord = serde_json::from_str(
+        &std::fs::read_to_string(out.join(trainer::pipeline::TUNED_REFERENCE)).unwrap(),
+    )
+    .unwrap();
+    assert_eq!((tuned.robot.as_str(), tuned.steps.len()), ("aidin8", 1));
 
     // Every stage left a loadable policy; π_base is the selector over the two skills.
     let spec = robot_spec(&robot);
@@ -115,7 +121,18 @@ fn the_pipeline_runs_every_stage_skips_finished_ones_and_resumes_a_stopped_one()
 
     // The report evaluates every family and writes its files.
     let dest = out.join("report");
-    let report = trainer::report::report(&out, &dest, robot.clone(), 2).unwrap();
+    let mujoco = trainer::judge::SecondEngine {
+        robot_toml: sim::Robot::shipped_dir().join("aidin8.toml"),
+        judge: Default::default(),
+    };
+    let report = trainer::report::report(&out, &dest, robot.clone(), 2, Some(&mujoco)).unwrap();
+    assert!(
+        report
+            .table
+            .iter()
+            .all(|r| r.mujoco.len() == r.runs.len() && r.mujoco.iter().all(|j| j.episodes == 2)),
+        "every run judged in MuJoCo on the report's drops"
+    );
     let names: Vec<&str> = report.table.iter().map(|r| r.policy.as_str()).collect();
     assert_eq!(names, ["Baseline", "ImitationNet", "ARS", "SingleNet"]);
     assert_eq!(
@@ -137,6 +154,7 @@ fn the_pipeline_runs_every_stage_skips_finished_ones_and_resumes_a_stopped_one()
     }
     let md = std::fs::read_to_string(dest.join("report.md")).unwrap();
     assert!(md.contains("| ARS |") && md.contains("90.0 ± 0.77"), "{md}");
+    assert!(md.contains("## The same policies in MuJoCo"), "{md}");
 
     // A third run has nothing left to do.
     let mut seen = Seen::default();

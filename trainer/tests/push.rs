@@ -112,6 +112,7 @@ fn args(policy: &Path, to: &str, canary: Option<(&str, u32, f64)>, eps: &[&Strin
             )
         }),
         min_success: 0.5,
+        second_engine: None,
         spec: spec(),
         net: NetConfig::loopback(&[], &eps),
         operator: "trainer".into(),

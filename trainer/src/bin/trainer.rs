@@ -44,6 +44,16 @@ enum Scripted {
     TiltSwitch,
 }
 
+/// The physics engine an evaluation runs in.
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+enum Engine {
+    /// The project's simulator (the agent's runtime on `sim`).
+    Rapier,
+    /// MuJoCo on the same URDF, through `trainer/judge/mujoco_judge.py` (random drops only; needs
+    /// `python3 -m pip install mujoco==4.2.0 numpy==2.4.6`).
+    Mujoco,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Train a skill; resumable, Ctrl-C writes a checkpoint and exits.
@@ -90,6 +100,9 @@ enum Command {
         /// Random drops per policy and seed.
         #[arg(long, default_value_t = 200)]
         episodes: usize,
+        /// `mujoco`: also judge every policy in MuJoCo (success and σ in both engines).
+        #[arg(long, value_enum, default_value_t = Engine::Rapier)]
+        engine: Engine,
         #[arg(long, default_value_os_t = Robot::shipped_dir().join("aidin8.toml"))]
         robot: PathBuf,
     },
@@ -218,6 +231,12 @@ enum Command {
         /// Stairs rise (m); 0 is flat ground.
         #[arg(long, default_value_t = 0.0)]
         stairs: f32,
+        /// Ground friction coefficient (training randomises it over 0.5–1.25).
+        #[arg(long, default_value_t = EvalConfig::default().friction)]
+        friction: f32,
+        /// The physics engine: `mujoco` judges a policy file in a second engine (docs/mujoco.md).
+        #[arg(long, value_enum, default_value_t = Engine::Rapier)]
+        engine: Engine,
         /// Also write the report as JSON here.
         #[arg(long)]
         json: Option<PathBuf>,
@@ -266,6 +285,12 @@ struct PushCli {
     /// Lowest evaluation success rate (0..=1) a policy needs to be pushed.
     #[arg(long, default_value_t = trainer::push::DEFAULT_MIN_SUCCESS)]
     min_success: f64,
+    /// `mujoco`: the policy must also reach --min-success in MuJoCo, judged before anything is sent.
+    #[arg(long, value_enum, default_value_t = Engine::Rapier)]
+    engine: Engine,
+    /// Random drops the second engine judges (`--engine mujoco`).
+    #[arg(long, default_value_t = 100, requires = "engine")]
+    engine_episodes: usize,
     /// Zenoh endpoint of an agent or router (repeatable); without it and without --zenoh-config: the agent
     /// binary's default listen endpoint, tcp/127.0.0.1:7447.
     #[arg(long)]
@@ -316,6 +341,13 @@ fn push(a: PushCli) -> Result<()> {
         to: Targets::parse(&a.to).context("--to")?,
         canary,
         min_success: a.min_success,
+        second_engine: (a.engine == Engine::Mujoco).then(|| trainer::push::SecondEngine {
+            robot_toml: a.robot.clone(),
+            judge: trainer::judge::JudgeConfig {
+                episodes: a.engine_episodes,
+                ..Default::default()
+            },
+        }),
         spec: robot_spec(&robot),
         net: agent::net_config::NetConfig {
             file: a.zenoh_config.clone(),
@@ -351,6 +383,13 @@ fn push(a: PushCli) -> Result<()> {
         e.episodes
             .map_or(String::new(), |n| format!(" ({n} episodes)"))
     );
+    if let Some(m) = &report.second_engine {
+        eprintln!(
+            "second engine: {:.1} % in {}",
+            100.0 * m.success_rate,
+            m.source
+        );
+    }
     for line in report.lines() {
         println!("{line}");
     }
@@ -445,14 +484,19 @@ fn main() -> Result<()> {
             run,
             out,
             episodes,
-            robot,
+            engine,
+            robot: robot_toml,
         } => {
             if episodes == 0 {
                 bail!("--episodes must be at least 1");
             }
-            let robot = Arc::new(Robot::load(&robot)?);
+            let robot = Arc::new(Robot::load(&robot_toml)?);
             let dest = out.unwrap_or_else(|| run.join("report"));
-            let report = trainer::report::report(&run, &dest, robot, episodes)?;
+            let second = (engine == Engine::Mujoco).then(|| trainer::judge::SecondEngine {
+                robot_toml,
+                judge: Default::default(),
+            });
+            let report = trainer::report::report(&run, &dest, robot, episodes, second.as_ref())?;
             print!("{}", trainer::report::markdown(&report));
             println!("\nwrote {}", dest.join("report.md").display());
             Ok(())
@@ -495,11 +539,33 @@ fn main() -> Result<()> {
             init,
             task,
             stairs,
+            friction,
+            engine,
             json,
             robot,
         } => {
             if episodes == 0 {
                 bail!("--episodes must be at least 1");
+            }
+            if engine == Engine::Mujoco {
+                let Some(policy) = policy else {
+                    bail!("--engine mujoco judges a policy file: give --policy");
+                };
+                if !matches!(init, Init::Drop) || stairs != 0.0 || task.is_some() {
+                    bail!("--engine mujoco runs random drops on flat ground: leave out --init, --stairs and --task");
+                }
+                let cfg = trainer::judge::JudgeConfig {
+                    episodes,
+                    seed,
+                    friction,
+                    ..Default::default()
+                };
+                let report = trainer::judge::judge(&robot, &policy, &cfg)?;
+                println!("{}", report.line());
+                return match json {
+                    Some(path) => write_json(&path, serde_json::to_string_pretty(&report)?),
+                    None => Ok(()),
+                };
             }
             if !(gain.is_finite() && gain >= 0.0) {
                 bail!("--gain must be a finite number >= 0, got {gain}");
@@ -542,28 +608,39 @@ fn main() -> Result<()> {
                     Some(t) => trainer::task::TaskConfig::resolve(t)?.init,
                     None => Default::default(),
                 },
+                friction,
                 ..Default::default()
             };
             cfg.terrain.validate().map_err(anyhow::Error::msg)?;
+            if !(friction.is_finite() && friction > 0.0) {
+                bail!("--friction must be a positive number, got {friction}");
+            }
             let controller = match (policy, scripted) {
                 (Some(policy), _) => agent::policy::PolicyFile::load(&policy, &robot_spec(&robot))
                     .with_context(|| format!("loading {}", policy.display()))?
                     .controller()
                     .clone(),
-                (None, Some(Scripted::Standing)) => {
-                    balance_tracker("standing", robot.standing(), gain, balance)
-                }
-                (None, Some(Scripted::Sitting)) => {
-                    balance_tracker("sitting", robot.sitting(), gain, balance)
-                }
+                (None, Some(Scripted::Standing)) => balance_tracker(
+                    "standing",
+                    robot.standing(),
+                    gain,
+                    balance,
+                    &robot.knee_bend(),
+                ),
+                (None, Some(Scripted::Sitting)) => balance_tracker(
+                    "sitting",
+                    robot.sitting(),
+                    gain,
+                    balance,
+                    &robot.knee_bend(),
+                ),
                 (None, Some(Scripted::Limp)) => limp(),
                 (None, Some(Scripted::RollOver)) => {
                     let config = match &roll_over {
                         Some(path) => RollOverConfig::load(path)?,
                         None => RollOverConfig::default(),
                     };
-                    let r = RollOver::new(config, robot.sitting(), robot.standing())
-                        .map_err(anyhow::Error::msg)?;
+                    let r = RollOver::new(config, &robot).map_err(anyhow::Error::msg)?;
                     let report = evaluate(&r, robot, &cfg);
                     return finish_eval(&report, json.as_deref());
                 }
@@ -679,14 +756,33 @@ impl trainer::pipeline::Observer for StageBars {
             ));
         }
     }
+
+    fn tuning(
+        &mut self,
+        index: usize,
+        steps: usize,
+        candidate: &trainer::tune::Candidate,
+        best: &trainer::tune::Candidate,
+    ) {
+        println!(
+            "[reference] step {}/{steps}: {:.1} %{} (best {:.1} %)",
+            index + 1,
+            100.0 * candidate.success_rate,
+            if candidate.accepted { ", kept" } else { "" },
+            100.0 * best.success_rate
+        );
+    }
 }
 
 /// Prints an evaluation's table and writes its JSON when asked.
 fn finish_eval(report: &trainer::eval::EvalReport, json: Option<&std::path::Path>) -> Result<()> {
     print!("{}", report.table());
-    if let Some(path) = json {
-        std::fs::write(path, serde_json::to_string_pretty(report)?)
-            .with_context(|| format!("writing {}", path.display()))?;
+    match json {
+        Some(path) => write_json(path, serde_json::to_string_pretty(report)?),
+        None => Ok(()),
     }
-    Ok(())
+}
+
+fn write_json(path: &std::path::Path, text: String) -> Result<()> {
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
