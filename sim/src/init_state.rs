@@ -126,8 +126,10 @@ impl InitConfig {
         );
         let h = robot.standing_height();
         let [lo, hi] = self.drop_height.map(|r| r * h);
-        let uniform_q: [f32; NUM_JOINTS] =
-            std::array::from_fn(|j| rng.random_range(robot.lower[j]..=robot.upper[j]));
+        let uniform_q: [f32; NUM_JOINTS] = std::array::from_fn(|j| {
+            let (lo, hi) = robot.start_range(j);
+            rng.random_range(lo..=hi)
+        });
         match kind {
             InitKind::RandomDrop => {
                 let rot = uniform_rotation(rng);
@@ -177,6 +179,30 @@ pub fn uniform_rotation(rng: &mut impl Rng) -> Rotation {
 mod tests {
     use super::*;
     use rand::SeedableRng;
+
+    #[test]
+    fn starts_draw_wide_limits_within_one_turn_of_the_standing_posture() {
+        // ANYmal B's URDF limits every joint to ±9.42 rad.
+        let robot = Robot::load(Robot::shipped_dir().join("anymal_b.toml")).unwrap();
+        assert!(robot.upper[1] > 9.0);
+        let cfg = InitConfig::default();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+        let mut widest = 0.0f32;
+        for _ in 0..2000 {
+            let (_, q) = cfg.sample(InitKind::RandomDrop, &robot, 0.0, &mut rng);
+            for (j, qj) in q.iter().enumerate() {
+                let off = (qj - robot.standing()[j]).abs();
+                assert!(off <= std::f32::consts::PI, "joint {j}: {qj}");
+                widest = widest.max(off);
+            }
+        }
+        assert!(widest > 3.0, "the whole turn is drawn: {widest}");
+        // Limits narrower than the turn are kept as they are.
+        let aidin8 = Robot::aidin8().unwrap();
+        for j in 0..NUM_JOINTS {
+            assert_eq!(aidin8.start_range(j), (aidin8.lower[j], aidin8.upper[j]));
+        }
+    }
 
     #[test]
     fn random_drops_cover_inverted_and_joints_stay_in_limits() {

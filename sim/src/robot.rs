@@ -464,6 +464,15 @@ impl Robot {
         })
     }
 
+    /// The range a random start draws joint `j` from: its limits, within one turn around the standing posture.
+    /// Vendors write wide limits for joints that only cables stop (ANYmal B: ±3π); three turns of a leg are not a
+    /// posture a fall leaves it in, and the PD servos would unwind them the long way.
+    pub fn start_range(&self, j: usize) -> (f32, f32) {
+        let pi = std::f32::consts::PI;
+        let s = self.standing()[j];
+        (self.lower[j].max(s - pi), self.upper[j].min(s + pi))
+    }
+
     /// Clamps joint targets into the joints' position limits.
     pub fn clamp_to_limits(&self, q: &mut [f32; NUM_JOINTS]) {
         for (j, v) in q.iter_mut().enumerate() {

@@ -183,6 +183,10 @@ def build(cfg, urdf, friction, noslip, cone, impratio):
     # A continuous joint works in one turn, as in the project's simulator.
     lower = np.where(limited, rng[:, 0], -math.pi)
     upper = np.where(limited, rng[:, 1], math.pi)
+    # Starts draw each joint within one turn around the standing posture (sim::Robot::start_range).
+    standing = np.array(cfg["postures"]["standing"], dtype=float)
+    lower = np.maximum(lower, standing - math.pi)
+    upper = np.minimum(upper, standing + math.pi)
     return m, qadr, dadr, floor, lower, upper
 
 

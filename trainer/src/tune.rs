@@ -56,6 +56,11 @@ pub struct Candidate {
 pub struct TuneRecord {
     pub robot: String,
     pub config: TuneConfig,
+    /// The gains given to start from, scored.
+    pub given: Candidate,
+    /// The plain tracker (no gains, no crouch), scored: gains found on another robot can be worse than none.
+    pub plain: Candidate,
+    /// The better of the two, where the climb starts.
     pub start: Candidate,
     pub steps: Vec<Candidate>,
     pub best: Candidate,
@@ -90,7 +95,7 @@ pub fn score(robot: &Arc<Robot>, task: &TaskConfig, balance: Balance, cfg: &Eval
     evaluate(&tracker, robot.clone(), cfg).success_rate
 }
 
-/// Climbs from `start`: each step moves one coordinate by ± its step (a random one, a random sign, a random length
+/// Climbs from the better of `start` and the plain tracker: each step moves one coordinate by ± its step (a random one, a random sign, a random length
 /// up to twice the step) and keeps the move when it scores higher. `on_step` sees every candidate.
 pub fn tune_balance(
     robot: &Arc<Robot>,
@@ -109,10 +114,17 @@ pub fn tune_balance(
         ..EvalConfig::default()
     };
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-    let first = Candidate {
-        balance: start,
-        success_rate: score(robot, task, start, &eval),
+    let scored = |balance: Balance| Candidate {
+        balance,
+        success_rate: score(robot, task, balance, &eval),
         accepted: true,
+    };
+    let given = scored(start);
+    let plain = scored(Balance::default());
+    let first = if plain.success_rate > given.success_rate {
+        plain.clone()
+    } else {
+        given.clone()
     };
     let mut best = first.clone();
     let mut steps = Vec::with_capacity(cfg.steps);
@@ -143,6 +155,8 @@ pub fn tune_balance(
     Ok(TuneRecord {
         robot: robot.name().to_string(),
         config: cfg.clone(),
+        given,
+        plain,
         start: first,
         steps,
         best,
@@ -179,5 +193,32 @@ mod tests {
         }
         assert_eq!(a.best.success_rate, best);
         assert_eq!(a, run(&mut seen), "the same seed gives the same search");
+    }
+
+    #[test]
+    fn gains_worse_than_none_are_not_where_the_climb_starts() {
+        let robot = Arc::new(Robot::aidin8().unwrap());
+        let task = TaskConfig::resolve("standup").unwrap();
+        let cfg = TuneConfig {
+            steps: 0,
+            episodes: 6,
+            seed: 5,
+        };
+        // Every tilt saturates the joints: the robot cannot stand on these.
+        let wild = Balance {
+            k_roll: -Balance::MAX_GAIN,
+            k_pitch: Balance::MAX_GAIN,
+            level: -Balance::MAX_GAIN,
+            ..Balance::default()
+        };
+        let r = tune_balance(&robot, &task, wild, &cfg, |_, _, _| {}).unwrap();
+        assert!(
+            r.plain.success_rate > r.given.success_rate,
+            "plain {} given {}",
+            r.plain.success_rate,
+            r.given.success_rate
+        );
+        assert_eq!(r.start, r.plain);
+        assert_eq!(r.best, r.plain);
     }
 }
