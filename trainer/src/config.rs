@@ -8,7 +8,7 @@ use crate::adaptive_lr::AdaptiveLr;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Activation {
-    /// The paper's choice; a fused burn op on flex ([`crate::fused_elu`]).
+    /// The paper's choice; a fused burn op on flex (`elu_kernels.rs`).
     Elu,
     Relu,
     Tanh,

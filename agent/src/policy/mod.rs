@@ -1,5 +1,5 @@
 //! Policies: the file format that is the contract between trainer and robot ([`PolicyFile`], byte layout in
-//! [`format`] and `agent/POLICY_FORMAT.md`) and allocation-free batch-1 inference ([`Controller::act`]).
+//! [`mod@format`] and `agent/POLICY_FORMAT.md`) and allocation-free batch-1 inference ([`Controller::act`]).
 //!
 //! Usage on the robot: `PolicyFile::load(path, &spec)` off the control thread, then on it
 //! `let mut scratch = controller.scratch();` once and `controller.act(&obs, &mut scratch, &mut action)` each tick.

@@ -42,7 +42,7 @@ pub const FALLEN_HEIGHT_FRACTION: f32 = 0.55;
 pub struct FallDetection {
     /// Base tilt from upright (deg, from projected gravity) beyond which the robot has fallen.
     pub max_tilt_deg: f32,
-    /// Base height (m) below which the robot has fallen, whatever its tilt; [`FALLEN_HEIGHT_FRACTION`] of the
+    /// Base height (m) below which the robot has fallen, whatever its tilt; `FALLEN_HEIGHT_FRACTION` of the
     /// robot's success height when absent.
     pub min_height: Option<f32>,
     /// Recovered: tilt below this (deg) and height at least the robot's success height, held for `hold_s`.

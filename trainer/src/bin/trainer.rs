@@ -82,7 +82,7 @@ enum Command {
     },
     /// Run the whole ARS pipeline (skills, selector, ARS, baselines, ablations), resumable stage by stage.
     Pipeline {
-        /// cpu, paper, tiny, or a preset TOML with a [pipeline] table.
+        /// cpu, paper, tiny, or a preset TOML with a `[pipeline]` table.
         #[arg(long, default_value = "cpu")]
         preset: String,
         #[arg(long)]
