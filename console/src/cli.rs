@@ -36,11 +36,26 @@ pub struct Cli {
     /// Operator name the robots see as the lease holder.
     #[arg(long, global = true, default_value = "console", value_parser = operator)]
     pub operator: String,
+    /// The robot description (TOML) the fleet runs: a policy is checked against it before it is deployed, and the
+    /// demo's simulated robots run it. Default: the shipped aidin8.
+    // Its own id: the subcommands' positional `robot` (a robot id) shares the name.
+    #[arg(id = "robot_toml", long = "robot", global = true, value_name = "TOML")]
+    pub robot: Option<PathBuf>,
     #[command(subcommand)]
     pub command: Command,
 }
 
 impl Cli {
+    /// What policies must fit: the `--robot` description's name and sizes, else the shipped aidin8's.
+    pub fn robot_spec(&self) -> Result<agent::policy::RobotSpec, String> {
+        match &self.robot {
+            None => Ok(crate::policy_info::default_spec()),
+            Some(path) => sim::Robot::load(path)
+                .map(|r| crate::policy_info::spec_of(&r))
+                .map_err(|e| e.to_string()),
+        }
+    }
+
     /// The network settings: a config file's own connect endpoints stand unless `--connect` is given; the default
     /// endpoint applies only when there is no config file (as the agent's `--listen`).
     pub fn net_config(&self) -> NetConfig {
@@ -145,9 +160,6 @@ pub struct UiArgs {
 
 #[derive(Debug, Args)]
 pub struct DemoArgs {
-    /// The robot description (TOML) the simulated robots run; default: the shipped aidin8.
-    #[arg(long)]
-    pub robot: Option<PathBuf>,
     /// Simulated robots (ids r1..rN).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u16).range(1..=50))]
     pub robots: u16,

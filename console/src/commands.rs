@@ -1,6 +1,7 @@
 //! The scriptable subcommands, run against any `FleetLink`. Output goes to the writers given (stdout/stderr in
 //! the binary, buffers in tests); the result is an `Exit` code from `exit_code`.
 
+use agent::policy::RobotSpec;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::sync::Arc;
@@ -14,7 +15,7 @@ use crate::disturb_form::validate;
 use crate::exit_code::Exit;
 use crate::fleet::{Fleet, Sort};
 use crate::messages::{DeployOutcome, Disturbance, OperatorCommand, Reply, Update};
-use crate::policy_info::{default_spec, PolicySummary};
+use crate::policy_info::PolicySummary;
 use crate::runtime::parse_targets;
 use crate::source::{FleetLink, LinkError};
 
@@ -25,6 +26,7 @@ const FLEET_LISTEN: Duration = Duration::from_millis(1000);
 pub async fn run<L: FleetLink>(
     cmd: &Command,
     link: Arc<L>,
+    spec: &RobotSpec,
     timeout: Duration,
     out: &mut impl Write,
     err: &mut impl Write,
@@ -93,7 +95,7 @@ pub async fn run<L: FleetLink>(
             target,
             policy,
             canary,
-        } => match PolicySummary::load(policy, &default_spec()) {
+        } => match PolicySummary::load(policy, spec) {
             Err(e) => Err((Exit::BadData, format!("{}: {e}", policy.display()))),
             Ok(s) => {
                 let _ = writeln!(

@@ -86,11 +86,11 @@ pub struct FoundPolicy {
     pub origin: &'static str,
 }
 
-/// The first shipped policy (`agent::policy::SHIPPED_POLICIES`: ARS, then the stand-up skill) under one of `roots`,
-/// else the newest `runs/*/policy.arspol`, else none.
-pub fn find_policy(roots: &[PathBuf]) -> Option<FoundPolicy> {
-    for file in agent::policy::SHIPPED_POLICIES {
-        if let Some(path) = roots.iter().map(|r| r.join(file)).find(|p| p.is_file()) {
+/// The first shipped policy for the robot named `robot` (`agent::policy::shipped_policies`: its own ARS, its own
+/// stand-up skill, then the default robot's) under one of `roots`, else the newest `runs/*/policy.arspol`, else none.
+pub fn find_policy(roots: &[PathBuf], robot: &str) -> Option<FoundPolicy> {
+    for file in agent::policy::shipped_policies(robot) {
+        if let Some(path) = roots.iter().map(|r| r.join(&file)).find(|p| p.is_file()) {
             return Some(FoundPolicy {
                 path,
                 origin: "shipped",
@@ -150,18 +150,14 @@ impl DemoFleet {
     /// Starts robots `r1..rN`, each standing, with the chosen policy loaded (if any).
     pub async fn start(opts: &DemoOptions) -> Result<DemoFleet, DemoError> {
         let model = Arc::new(sim::Robot::load(&opts.robot)?);
-        let spec = RobotSpec {
-            name: model.name().to_string(),
-            obs_dim: sim::OBS_DIM,
-            act_dim: sim::ACTION_DIM,
-        };
+        let spec = crate::policy_info::spec_of(&model);
         let policy = match &opts.policy {
             Some(path) => Some(FoundPolicy {
                 path: path.clone(),
                 origin: "given",
             }),
             // A policy found by itself must be for this robot (the shipped ones are for aidin8).
-            None => find_policy(&default_roots())
+            None => find_policy(&default_roots(), &spec.name)
                 .filter(|found| PolicyFile::load(&found.path, &spec).is_ok()),
         };
         let mut fleet = DemoFleet {
@@ -390,14 +386,14 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("console-find-policy-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let roots = vec![dir.clone()];
-        assert_eq!(find_policy(&roots), None);
+        assert_eq!(find_policy(&roots, "aidin8"), None);
         for run in ["a", "b"] {
             assert!(std::fs::create_dir_all(dir.join("runs").join(run)).is_ok());
         }
         assert!(std::fs::write(dir.join("runs/a/policy.arspol"), b"x").is_ok());
         std::thread::sleep(Duration::from_millis(20));
         assert!(std::fs::write(dir.join("runs/b/policy.arspol"), b"y").is_ok());
-        let found = find_policy(&roots);
+        let found = find_policy(&roots, "aidin8");
         assert_eq!(
             found.map(|f| (f.path, f.origin)),
             Some((dir.join("runs/b/policy.arspol"), "newest training run"))
@@ -405,14 +401,25 @@ mod tests {
         assert!(std::fs::create_dir_all(dir.join("policies")).is_ok());
         assert!(std::fs::write(dir.join("policies/standup.arspol"), b"s").is_ok());
         assert_eq!(
-            find_policy(&roots).map(|f| (f.path, f.origin)),
+            find_policy(&roots, "aidin8").map(|f| (f.path, f.origin)),
             Some((dir.join("policies/standup.arspol"), "shipped"))
         );
         assert!(std::fs::write(dir.join("policies/ars.arspol"), b"z").is_ok());
         assert_eq!(
-            find_policy(&roots).map(|f| (f.path, f.origin)),
+            find_policy(&roots, "aidin8").map(|f| (f.path, f.origin)),
             Some((dir.join("policies/ars.arspol"), "shipped")),
             "ARS before the stand-up skill"
+        );
+        // A robot's own folder comes first: its stand-up skill before the default robot's ARS.
+        assert!(std::fs::create_dir_all(dir.join("policies/a1")).is_ok());
+        assert!(std::fs::write(dir.join("policies/a1/standup.arspol"), b"a").is_ok());
+        assert_eq!(
+            find_policy(&roots, "a1").map(|f| f.path),
+            Some(dir.join("policies/a1/standup.arspol"))
+        );
+        assert_eq!(
+            find_policy(&roots, "aidin8").map(|f| f.path),
+            Some(dir.join("policies/ars.arspol"))
         );
         let _ = std::fs::remove_dir_all(&dir);
     }

@@ -17,7 +17,6 @@ use console::cli::{self, Cli, Command, DemoArgs, UiArgs};
 use console::demo::{DemoFleet, DemoOptions};
 use console::exit_code::Exit;
 use console::fixture_link::FixtureLink;
-use console::policy_info::default_spec;
 use console::runtime::{self, RunOptions};
 use console::source::FleetLink;
 use console::terminal::TerminalGuard;
@@ -63,9 +62,16 @@ async fn dispatch(cli: Cli) -> Exit {
             }
         };
     }
+    let spec = match cli.robot_spec() {
+        Ok(spec) => spec,
+        Err(e) => {
+            eprintln!("console: {e}");
+            return Exit::BadData;
+        }
+    };
     if let Some(n) = cli.fixture {
         let link = FixtureLink::new(usize::from(n), FIXTURE_RATE_HZ);
-        return with_link(&cli, Arc::new(link), default_spec()).await;
+        return with_link(&cli, Arc::new(link), spec).await;
     }
     let mut opts = LinkOptions::new(cli.net_config(), &cli.operator);
     opts.timeout = Duration::from_secs_f64(cli.timeout);
@@ -76,7 +82,7 @@ async fn dispatch(cli: Cli) -> Exit {
             return Exit::Unreachable;
         }
     };
-    let exit = with_link(&cli, link.clone(), default_spec()).await;
+    let exit = with_link(&cli, link.clone(), spec).await;
     link.close().await;
     exit
 }
@@ -85,7 +91,7 @@ async fn demo(cli: &Cli, args: &DemoArgs) -> anyhow::Result<Exit> {
     let policy = (!args.ui.policy.is_empty()).then(|| args.ui.policy.clone().into());
     let mut opts = DemoOptions {
         robots: usize::from(args.robots),
-        robot: args
+        robot: cli
             .robot
             .clone()
             .unwrap_or_else(|| DemoOptions::default().robot),
@@ -165,7 +171,7 @@ async fn with_link<L: FleetLink>(cli: &Cli, link: Arc<L>, spec: RobotSpec) -> Ex
         cmd => {
             let timeout = Duration::from_secs_f64(cli.timeout);
             let (mut out, mut err) = (std::io::stdout(), std::io::stderr());
-            console::commands::run(cmd, link, timeout, &mut out, &mut err).await
+            console::commands::run(cmd, link, &spec, timeout, &mut out, &mut err).await
         }
     }
 }

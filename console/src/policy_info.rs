@@ -30,6 +30,15 @@ pub fn default_spec() -> RobotSpec {
     }
 }
 
+/// What a policy for `robot` must fit: its name and the observation and action sizes.
+pub fn spec_of(robot: &sim::Robot) -> RobotSpec {
+    RobotSpec {
+        name: robot.name().to_string(),
+        obs_dim: sim::OBS_DIM,
+        act_dim: sim::ACTION_DIM,
+    }
+}
+
 /// A validated policy file's metadata.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PolicySummary {

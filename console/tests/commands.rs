@@ -14,11 +14,16 @@ async fn run(args: &[&str]) -> (Exit, String, String) {
         Ok(c) => c,
         Err((e, msg)) => return (e, String::new(), msg),
     };
+    let spec = match cli.robot_spec() {
+        Ok(s) => s,
+        Err(msg) => return (Exit::BadData, String::new(), msg),
+    };
     let link = Arc::new(FixtureLink::new(5, 100.0).with_delay(Duration::from_millis(1)));
     let (mut out, mut err) = (Vec::new(), Vec::new());
     let exit = console::commands::run(
         &cli.command,
         link,
+        &spec,
         Duration::from_millis(500),
         &mut out,
         &mut err,
@@ -125,6 +130,35 @@ async fn deploy_checks_the_file_and_reports_refusals() {
     assert_eq!((e, out.trim()), (Exit::Ok, "r01\tack"), "{err}");
     let (e, _, _) = run(&["rollback", "all"]).await;
     assert_eq!(e, Exit::Ok);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[tokio::test]
+async fn deploy_checks_the_policy_against_the_robot_the_fleet_runs() {
+    let dir = std::env::temp_dir().join(format!("console-cli-robot-{}", std::process::id()));
+    let _ = std::fs::create_dir_all(&dir);
+    let a1 = sim::Robot::shipped_dir().join("a1.toml");
+    let spec = console::policy_info::spec_of(&sim::Robot::load(&a1).unwrap());
+    assert_eq!(spec.name, "a1");
+    let policy = dir.join("a1.arspol");
+    assert!(console::policy_info::write_test_policy(&policy, &spec, "a1-run").is_ok());
+    let (p, a1) = (policy.display().to_string(), a1.display().to_string());
+    // The default fleet runs aidin8: an A1 policy is refused before anything is sent.
+    let (e, _, err) = run(&["deploy", "r01", &p]).await;
+    assert_eq!(e, Exit::BadData, "{err}");
+    assert!(
+        err.contains("\"a1\"") && !err.contains("deploying"),
+        "{err}"
+    );
+    // Told the fleet runs A1s, the console sends it; the fixture's robots are aidin8s and refuse it themselves.
+    let (_, _, err) = run(&["--robot", &a1, "deploy", "r01", &p]).await;
+    assert!(err.contains("deploying a1-run"), "{err}");
+    assert!(err.contains("this robot is \"aidin8\""), "{err}");
+    // A robot description that does not load is bad data, named.
+    let missing = dir.join("missing.toml").display().to_string();
+    let (e, _, err) = run(&["deploy", "r01", &p, "--robot", &missing]).await;
+    assert_eq!(e, Exit::BadData);
+    assert!(err.contains("missing.toml"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

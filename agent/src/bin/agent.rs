@@ -94,7 +94,7 @@ fn main() -> Result<()> {
     };
     // An explicit --policy must pass the trust check or the agent does not start; the shipped default is unsigned,
     // so with trusted keys it is skipped (and said so) rather than blocking every signed-only start.
-    let startup = match (&args.policy, shipped_policy()) {
+    let startup = match (&args.policy, shipped_policy(&spec)) {
         (Some(path), _) => Some(path.clone()),
         (None, Some(path))
             if trusted
@@ -208,11 +208,12 @@ fn main() -> Result<()> {
     Ok(())
 }
 
-/// The policy a fresh clone runs: the first of `agent::policy::SHIPPED_POLICIES` in the workspace that is there.
-fn shipped_policy() -> Option<PathBuf> {
+/// The policy a fresh clone runs: the first of `agent::policy::shipped_policies` in the workspace that is there
+/// and is for this robot.
+fn shipped_policy(spec: &RobotSpec) -> Option<PathBuf> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    agent::policy::SHIPPED_POLICIES
+    agent::policy::shipped_policies(&spec.name)
         .iter()
         .map(|p| root.join(p))
-        .find(|p| p.exists())
+        .find(|p| agent::policy::PolicyFile::load(p, spec).is_ok())
 }

@@ -34,6 +34,16 @@ pub use meta::TrainingMeta;
 pub use mlp::{Activation, Layer, Mlp, Normaliser, MAX_WIDTH};
 pub use signature::{PolicySignature, PublicKey, SecretKey, SignatureError, TrustedKeys};
 
-/// The policies a clone ships, relative to the workspace root, best first: the single-network ARS controller, then the
-/// stand-up skill (recovers from nearly upright falls only) until ARS is trained and committed.
+/// The policies a clone ships for the default robot, relative to the workspace root, best first: the single-network
+/// ARS controller, then the stand-up skill (recovers from nearly upright falls only).
 pub const SHIPPED_POLICIES: [&str; 2] = ["policies/ars.arspol", "policies/standup.arspol"];
+
+/// Where a clone's policies for the robot named `robot` may be, best first: its own folder
+/// (`policies/<robot>/ars.arspol`, then `standup.arspol`), then [`SHIPPED_POLICIES`]. A file found here is still
+/// checked against the robot when it is loaded.
+pub fn shipped_policies(robot: &str) -> Vec<String> {
+    let own = ["ars.arspol", "standup.arspol"].map(|f| format!("policies/{robot}/{f}"));
+    own.into_iter()
+        .chain(SHIPPED_POLICIES.iter().map(|p| p.to_string()))
+        .collect()
+}

@@ -57,6 +57,9 @@ fn main() -> Result<()> {
         out,
     } = Cli::parse().command;
     let robot = Arc::new(Robot::load(&robot)?);
+    // The camera frames the robot at its own scale: 4.1 standing heights away, aimed at half of one
+    // (2.6 m and 0.3 m on the 0.63 m aidin8).
+    let scale = robot.standing_height();
     if !(height.is_finite() && (0.0..=5.0).contains(&height)) {
         bail!("--height must be in [0, 5] m, got {height}");
     }
@@ -103,8 +106,8 @@ fn main() -> Result<()> {
     let frames = (seconds * fps).round() as usize;
     for frame in 0..frames {
         let s = world.state();
-        let target = nalgebra::Point3::new(s.base_pos[0], s.base_pos[1], 0.3);
-        let cam = Camera::following(target, 2.6, -60.0 + frame as f32 * 0.4, 18.0, w, h);
+        let target = nalgebra::Point3::new(s.base_pos[0], s.base_pos[1], 0.48 * scale);
+        let cam = Camera::following(target, 4.1 * scale, -60.0 + frame as f32 * 0.4, 18.0, w, h);
         let mut img = render(&scene_of(&world), &cam);
         let caption = format!(
             "t={:.2}s  h={:.2}m  self-contacts={}",
