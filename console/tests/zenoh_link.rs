@@ -175,17 +175,30 @@ async fn headless_demo_reports_two_robots_online() {
     assert!(text.contains("online: 2 of 2"), "{text}");
 }
 
-/// A published robot runs in the demo; the shipped policies are for another robot, so none is loaded for it.
+/// A published robot runs in the demo with its own shipped policy (`policies/a1/`); a robot with none of its own
+/// gets no policy rather than the default robot's.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn headless_demo_runs_another_robot_without_a_foreign_policy() {
-    let opts = DemoOptions {
-        robots: 1,
-        robot: sim::Robot::shipped_dir().join("a1.toml"),
-        ..DemoOptions::default()
-    };
-    let mut out = Vec::new();
-    let summary = headless(&opts, 2.0, &mut out).await.expect("demo runs");
-    let text = String::from_utf8_lossy(&out);
-    assert_eq!(summary.online, 1, "{text}");
-    assert!(summary.policy.is_none(), "{text}");
+    for (robot, own) in [("a1", true), ("anymal_b", false)] {
+        let opts = DemoOptions {
+            robots: 1,
+            robot: sim::Robot::shipped_dir().join(format!("{robot}.toml")),
+            ..DemoOptions::default()
+        };
+        let mut out = Vec::new();
+        let summary = headless(&opts, 2.0, &mut out).await.expect("demo runs");
+        let text = String::from_utf8_lossy(&out);
+        assert_eq!(summary.online, 1, "{robot}: {text}");
+        match &summary.policy {
+            Some(p) => {
+                assert!(own, "{robot} ran {}", p.path.display());
+                assert!(
+                    p.path.ends_with(format!("policies/{robot}/standup.arspol")),
+                    "{}",
+                    p.path.display()
+                );
+            }
+            None => assert!(!own, "{robot}: {text}"),
+        }
+    }
 }
