@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use agent::policy::{Activation, Controller, Layer, Mlp, PolicyFile, TrainingMeta};
+use agent::policy::{Controller, PolicyFile, TrainingMeta};
 use trainer::judge::{judge, JudgeConfig, JudgeError};
 use trainer::push::{check_second_engine, PushError, SecondEngine};
 
@@ -74,15 +74,8 @@ fn the_judge_refuses_a_policy_for_another_robot_and_a_file_that_is_not_one() {
 /// A policy whose every output is zero (the robot goes limp), claiming 99 % in its metadata.
 fn limp_claiming_success(dir: &Path) -> PathBuf {
     let robot = sim::Robot::aidin8().expect("shipped robot");
-    let widths = [sim::OBS_DIM, 16, sim::ACTION_DIM];
-    let layers = widths
-        .windows(2)
-        .map(|w| Layer {
-            weights: vec![0.0; w[0] * w[1]],
-            bias: vec![0.0; w[1]],
-        })
-        .collect();
-    let actor = Mlp::new("actor", widths.to_vec(), Activation::Elu, None, layers).expect("net");
+    let actor =
+        agent::policy::synth::zero_mlp("actor", &[sim::OBS_DIM, 16, sim::ACTION_DIM]).expect("net");
     let file = PolicyFile::new(
         "aidin8",
         robot.config.joints.clone(),

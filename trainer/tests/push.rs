@@ -69,15 +69,7 @@ fn tame(seed: u64, eval_success: Option<f64>) -> PolicyFile {
 
 /// Every output zero: q_des = q, the robot goes limp and can never get up.
 fn zero_output(eval_success: Option<f64>) -> PolicyFile {
-    let widths = [45usize, 16, 12];
-    let layers = widths
-        .windows(2)
-        .map(|w| Layer {
-            weights: vec![0.0; w[0] * w[1]],
-            bias: vec![0.0; w[1]],
-        })
-        .collect();
-    let actor = Mlp::new("actor", widths.to_vec(), Activation::Elu, None, layers).expect("net");
+    let actor = agent::policy::synth::zero_mlp("actor", &[45, 16, 12]).expect("net");
     file(Controller::single(actor), eval_success)
 }
 

@@ -57,6 +57,18 @@ pub fn random_mlp(
     Mlp::new(name, widths.to_vec(), Activation::Elu, normaliser, layers)
 }
 
+/// An ELU MLP whose every output is zero: as a policy, q_des = q, a robot that goes limp and never gets up.
+pub fn zero_mlp(name: &str, widths: &[usize]) -> Result<Mlp, PolicyError> {
+    let layers = widths
+        .windows(2)
+        .map(|w| Layer {
+            weights: vec![0.0; w[0] * w[1]],
+            bias: vec![0.0; w[1]],
+        })
+        .collect();
+    Mlp::new(name, widths.to_vec(), Activation::Elu, None, layers)
+}
+
 /// A random hierarchical controller: a selector `obs -> hidden -> k` and `k` skills `obs -> hidden -> act`.
 pub fn random_hierarchical(
     obs_dim: usize,
