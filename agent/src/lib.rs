@@ -1,5 +1,5 @@
 //! What runs on the robot: the policy file format (the contract between trainer and robot), allocation-free policy
-//! inference for the ARS fall-recovery controller, the [`robot::Robot`] hardware seam with its simulated backend,
+//! inference for the ARS fall-recovery controller, the [`robot::Backend`] hardware seam with its simulated backend,
 //! the real-time [`runtime`] (control thread, modes, safety, hot-swap, loop statistics), the wire [`protocol`], and
 //! (feature `net`, on by default) the Zenoh node, its client library and the MCAP recorder.
 //!

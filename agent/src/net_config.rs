@@ -108,6 +108,59 @@ impl NetConfig {
     }
 }
 
+/// The endpoint the agent listens on, and clients connect to, when neither a config file nor an endpoint is given.
+pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
+
+/// The network flags every binary takes (`--zenoh-config`, `--connect`, `--listen`), flattened into its clap
+/// command. Global, so that they may stand before or after a subcommand.
+#[derive(Clone, Debug, Default, clap::Args)]
+pub struct NetArgs {
+    /// Zenoh json5 config (mode, endpoints, TLS, credentials, ACL); --listen and --connect, when given, override its
+    /// endpoints.
+    #[arg(long, global = true, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+    /// Endpoint to connect to (repeatable), e.g. tls/10.0.0.1:7447. A client without it and without
+    /// --zenoh-config connects to the agent's default, tcp/127.0.0.1:7447.
+    #[arg(long, global = true, value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// Endpoint to listen on (repeatable). The agent without it and without --zenoh-config listens on
+    /// tcp/127.0.0.1:7447.
+    #[arg(long, global = true, value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+}
+
+impl NetArgs {
+    /// A client's settings (console, trainer push): without a config file and without `--connect`, connect to
+    /// [`DEFAULT_ENDPOINT`]; a config file's own endpoints stand unless a flag is given.
+    pub fn client(&self) -> NetConfig {
+        NetConfig {
+            file: self.zenoh_config.clone(),
+            mode: None,
+            listen: self.listen.clone(),
+            connect: self.defaulted(&self.connect),
+        }
+    }
+
+    /// A server's settings (the agent): without a config file and without `--listen`, listen on
+    /// [`DEFAULT_ENDPOINT`].
+    pub fn server(&self) -> NetConfig {
+        NetConfig {
+            file: self.zenoh_config.clone(),
+            mode: None,
+            listen: self.defaulted(&self.listen),
+            connect: self.connect.clone(),
+        }
+    }
+
+    fn defaulted(&self, endpoints: &[String]) -> Vec<String> {
+        if endpoints.is_empty() && self.zenoh_config.is_none() {
+            vec![DEFAULT_ENDPOINT.to_string()]
+        } else {
+            endpoints.to_vec()
+        }
+    }
+}
+
 /// A string-valued key, `None` when unset (null).
 fn get_str(c: &zenoh::Config, key: &str) -> Result<Option<String>, NetError> {
     let text = c.get_json(key).map_err(|e| NetError::ConfigKey {
@@ -218,6 +271,50 @@ fn set(c: &mut zenoh::Config, key: &str, value: &str) -> Result<(), NetError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn net_args(args: &[&str]) -> NetArgs {
+        #[derive(clap::Parser)]
+        struct Cli {
+            #[command(flatten)]
+            net: NetArgs,
+        }
+        <Cli as clap::Parser>::try_parse_from(std::iter::once("bin").chain(args.iter().copied()))
+            .map(|c| c.net)
+            .unwrap_or_else(|e| panic!("{args:?}: {e}"))
+    }
+
+    #[test]
+    fn the_default_endpoint_stands_in_only_without_a_file_or_a_flag() {
+        let plain = net_args(&[]);
+        assert_eq!(plain.server().listen, [DEFAULT_ENDPOINT]);
+        assert!(plain.server().connect.is_empty());
+        assert_eq!(plain.client().connect, [DEFAULT_ENDPOINT]);
+        assert!(plain.client().listen.is_empty());
+
+        // A config file's own endpoints stand.
+        let file = net_args(&["--zenoh-config", "zenoh/agent.json5"]);
+        assert!(file.server().listen.is_empty() && file.client().connect.is_empty());
+        assert_eq!(
+            file.server().file.as_deref(),
+            Some(Path::new("zenoh/agent.json5"))
+        );
+
+        // Flags, given, are used as given and in order.
+        let both = net_args(&[
+            "--listen",
+            "tcp/0.0.0.0:7447",
+            "--connect",
+            "tls/10.0.0.1:7447",
+            "--connect",
+            "tls/10.0.0.2:7447",
+        ]);
+        assert_eq!(both.server().listen, ["tcp/0.0.0.0:7447"]);
+        assert_eq!(
+            both.client().connect,
+            ["tls/10.0.0.1:7447", "tls/10.0.0.2:7447"]
+        );
+        assert!(NetArgs::default().client().file.is_none());
+    }
 
     #[test]
     fn bad_endpoints_and_missing_files_are_reported() {

@@ -494,7 +494,7 @@ struct FailingBus {
     periods: u32,
 }
 
-impl agent::robot::Robot for FailingBus {
+impl agent::robot::Backend for FailingBus {
     fn info(&self) -> &agent::robot::RobotInfo {
         self.inner.info()
     }

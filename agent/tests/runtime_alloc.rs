@@ -2,11 +2,14 @@
 //! commands, snapshots and a policy swap): a counting global allocator (global only in this test binary) counts what
 //! threads marked by the runtime's start hook allocate or free.
 //!
-//! rapier's `PhysicsPipeline::step` allocates (measured by `the_physics_step_allocates` below: about 9 allocations and
-//! frees per tick in a debug build, most of them rapier's debug-only checks of its contact graph, about 1 in a release
-//! build, where a step at rest makes none), so with the sim backend the physics step itself is excluded: a wrapper
-//! unmarks the thread around `tick_pd`. Everything else the thread does — the runtime, reading and writing the
-//! simulated robot — is counted. With the fake hardware backend nothing is excluded.
+//! The physics step itself allocates, in both profiles: with debug assertions (dev and test profiles) about 9
+//! allocations and frees per tick, most of them rapier's debug-only checks of its contact graph; in a release build
+//! (`cargo test --release -p agent --no-default-features --test runtime_alloc`) about 0.8 per tick
+//! (`physics_step_allocates` below prints it). The sim benchmark's settled standing and lying loops make none per
+//! step (`vendor/rapier3d/PATCHES.md`), so what allocates here is a step the bench does not take. So with the sim
+//! backend the physics step is excluded: a wrapper unmarks the thread around `tick_pd`. Everything else the thread
+//! does — the runtime, reading and writing the simulated robot — is counted. With the fake hardware backend nothing
+//! is excluded.
 
 mod common;
 
@@ -14,7 +17,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use agent::robot::{BackendError, Robot, RobotInfo};
+use agent::robot::{Backend, BackendError, RobotInfo};
 use agent::runtime::{Command, Mode, Runtime, RuntimeConfig, RuntimeHandle};
 use common::*;
 use sim::{Disturbance, RobotState, NUM_JOINTS};
@@ -62,9 +65,9 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 /// The sim backend with its physics step left out of the count.
-struct PhysicsUncounted(Box<dyn Robot>);
+struct PhysicsUncounted(Box<dyn Backend>);
 
-impl Robot for PhysicsUncounted {
+impl Backend for PhysicsUncounted {
     fn info(&self) -> &RobotInfo {
         self.0.info()
     }
@@ -129,7 +132,7 @@ fn the_counter_sees_the_control_thread() {
 #[test]
 fn no_allocation_per_tick_in_recover_with_a_policy() {
     let _serial = serial();
-    let backends: [(&str, Box<dyn Robot>); 2] = [
+    let backends: [(&str, Box<dyn Backend>); 2] = [
         ("sim", Box::new(PhysicsUncounted(sim_backend()))),
         ("fake hardware", Box::new(FakeHardware::new())),
     ];
@@ -159,9 +162,9 @@ fn no_allocation_per_tick_in_recover_with_a_policy() {
     }
 }
 
-/// Documents the one exclusion above: it fails (and the wrapper can go) once the physics step stops allocating.
+/// The exclusion above: the physics step allocates in both profiles. It fails (and the wrapper can go) once it stops.
 #[test]
-fn the_physics_step_allocates() {
+fn physics_step_allocates() {
     let _serial = serial();
     let (rt, h) = Runtime::spawn_with_hook(
         sim_backend(),
@@ -176,6 +179,9 @@ fn the_physics_step_allocates() {
         "rapier step: {:.1} allocations + frees per tick",
         n as f64 / ticks as f64
     );
-    assert!(n > 0);
+    assert!(
+        n > 0,
+        "the physics step no longer allocates: drop the exclusion"
+    );
     rt.shutdown().unwrap();
 }

@@ -9,8 +9,8 @@ use agent::policy::RobotSpec;
 
 use crate::disturb_form::DisturbForm;
 use crate::fleet::{Fleet, Sort};
-use crate::keys::{Action, KeyContext, RobotKey};
-use crate::messages::{Mode, OperatorCommand, Reply, Update};
+use crate::keymap::{Action, KeyContext, RobotKey};
+use crate::link::messages::{Mode, OperatorCommand, Reply, Update};
 use crate::panels::{Confirm, DeployPanel, DeployStage, LogsPanel, Outcome, Panel, Request};
 
 /// Fleet table or one robot's detail.

@@ -5,9 +5,11 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use crate::app::{App, Screen, Tone};
-use crate::fixture::FixtureFleet;
-use crate::keys::{Action, KeyContext, RobotKey};
-use crate::messages::{DeployOutcome, DeployTargets, Disturbance, OperatorCommand, Reply, Update};
+use crate::keymap::{Action, KeyContext, RobotKey};
+use crate::link::fixture::FixtureFleet;
+use crate::link::messages::{
+    DeployOutcome, DeployTargets, Disturbance, OperatorCommand, Reply, Update,
+};
 use crate::panels::{Outcome, Panel, Request};
 use crate::policy_info::{default_spec, write_test_policy};
 

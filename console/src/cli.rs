@@ -5,13 +5,9 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use agent::net_config::NetConfig;
+use agent::net_config::{NetArgs, NetConfig};
 
 use crate::exit_code::Exit;
-
-/// Where the console connects when neither `--connect` nor `--zenoh-config` says: the agent binary's default
-/// listen endpoint.
-pub const DEFAULT_CONNECT: &str = "tcp/127.0.0.1:7447";
 
 #[derive(Debug, Parser)]
 #[command(
@@ -26,13 +22,8 @@ pub struct Cli {
     /// Seconds to wait for a robot's answer.
     #[arg(long, global = true, default_value_t = 3.0, value_parser = positive_secs)]
     pub timeout: f64,
-    /// Zenoh endpoint of an agent or router to connect to (repeatable). Without it and without --zenoh-config:
-    /// the agent binary's default listen endpoint, tcp/127.0.0.1:7447; with a config file, its own endpoints.
-    #[arg(long, global = true, value_name = "ENDPOINT")]
-    pub connect: Vec<String>,
-    /// Zenoh json5 config (mode, endpoints, TLS); --connect, when given, overrides its connect endpoints.
-    #[arg(long, global = true, value_name = "FILE")]
-    pub zenoh_config: Option<PathBuf>,
+    #[command(flatten)]
+    pub net: NetArgs,
     /// Operator name the robots see as the lease holder.
     #[arg(long, global = true, default_value = "console", value_parser = operator)]
     pub operator: String,
@@ -59,17 +50,7 @@ impl Cli {
     /// The network settings: a config file's own connect endpoints stand unless `--connect` is given; the default
     /// endpoint applies only when there is no config file (as the agent's `--listen`).
     pub fn net_config(&self) -> NetConfig {
-        let connect = if self.connect.is_empty() && self.zenoh_config.is_none() {
-            vec![DEFAULT_CONNECT.to_string()]
-        } else {
-            self.connect.clone()
-        };
-        NetConfig {
-            file: self.zenoh_config.clone(),
-            mode: None,
-            listen: Vec::new(),
-            connect,
-        }
+        self.net.client()
     }
 }
 
@@ -77,10 +58,13 @@ impl Cli {
 pub enum Command {
     /// The terminal UI.
     Ui(UiArgs),
-    /// Robots on the network with their state.
+    /// Robots on the network with their state; `fleet init` and `fleet add` make a secured fleet's files.
+    #[command(args_conflicts_with_subcommands = true)]
     Fleet {
         #[arg(long)]
         json: bool,
+        #[command(subcommand)]
+        action: Option<FleetAction>,
     },
     /// A mode command to one robot.
     Cmd { robot: String, verb: Verb },
@@ -181,6 +165,56 @@ pub struct DemoArgs {
     pub ui: UiArgs,
 }
 
+/// `console fleet init|add`: the files of a secured fleet (`console::fleet_init`); no network.
+#[derive(Debug, Subcommand)]
+pub enum FleetAction {
+    /// Make a secured fleet in DIR, or complete the one there.
+    ///
+    /// The fleet CA, each node's certificate and key, the passwords, the router's config with the ACL for exactly
+    /// these members, and each client's config. Existing keys, certificates and passwords are kept.
+    Init(FleetInitArgs),
+    /// Add robots (and operators) to the fleet in DIR.
+    ///
+    /// Their certificates, keys, passwords, ACL entries and configs; what exists is kept.
+    Add(FleetAddArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct FleetInitArgs {
+    /// Robot ids, comma-separated (subjects `agent-<id>`).
+    #[arg(long, value_name = "IDS", value_delimiter = ',', value_parser = fleet_robot)]
+    pub robots: Vec<String>,
+    /// The fleet's folder (new, empty, or made by `console fleet init`).
+    #[arg(long, value_name = "DIR")]
+    pub dir: PathBuf,
+    /// Operators (the console), comma-separated. Default for a new fleet: `operator`.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',', value_parser = fleet_operator)]
+    pub operators: Option<Vec<String>>,
+    /// The trainer's name (`trainer push`). Default: `trainer`.
+    #[arg(long, value_name = "NAME", value_parser = fleet_trainer)]
+    pub trainer: Option<String>,
+    /// A name the router is reached by, in its certificate (repeatable); clients dial the first. Default:
+    /// localhost and 127.0.0.1.
+    #[arg(long = "router-host", value_name = "HOST", value_parser = fleet_host)]
+    pub router_hosts: Vec<String>,
+    /// Validity of the node certificates made by this and later runs, in days. Default: 365.
+    #[arg(long, value_name = "DAYS", value_parser = clap::value_parser!(u32).range(1..=3650))]
+    pub days: Option<u32>,
+}
+
+#[derive(Debug, Args)]
+pub struct FleetAddArgs {
+    /// Robot ids to add.
+    #[arg(value_name = "ROBOT", value_parser = fleet_robot)]
+    pub robots: Vec<String>,
+    /// The fleet's folder (made by `console fleet init`).
+    #[arg(long, value_name = "DIR")]
+    pub dir: PathBuf,
+    /// Operators to add, comma-separated.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',', value_parser = fleet_operator)]
+    pub operators: Vec<String>,
+}
+
 #[derive(Debug, Subcommand)]
 pub enum LogsAction {
     List {
@@ -238,6 +272,30 @@ fn operator(s: &str) -> Result<String, String> {
     } else {
         Err(format!("need 1..=64 printable characters, got {s:?}"))
     }
+}
+
+fn fleet_robot(s: &str) -> Result<String, String> {
+    crate::fleet_init::check_robot(s)
+        .map(|_| s.to_string())
+        .map_err(|e| e.to_string())
+}
+
+fn fleet_operator(s: &str) -> Result<String, String> {
+    crate::fleet_init::check_member(crate::fleet_init::Role::Operator, s)
+        .map(|()| s.to_string())
+        .map_err(|e| e.to_string())
+}
+
+fn fleet_trainer(s: &str) -> Result<String, String> {
+    crate::fleet_init::check_member(crate::fleet_init::Role::Trainer, s)
+        .map(|()| s.to_string())
+        .map_err(|e| e.to_string())
+}
+
+fn fleet_host(s: &str) -> Result<String, String> {
+    crate::fleet_init::check_host(s)
+        .map(|()| s.to_string())
+        .map_err(|e| e.to_string())
 }
 
 fn fps(s: &str) -> Result<f64, String> {
@@ -306,6 +364,107 @@ mod tests {
     }
 
     #[test]
+    fn fleet_lists_and_its_subcommands_make_files() {
+        assert_eq!(code(&["fleet"]), Exit::Ok);
+        assert_eq!(code(&["fleet", "--json"]), Exit::Ok);
+        let init = [
+            "fleet",
+            "init",
+            "--robots",
+            "r1,r2",
+            "--dir",
+            "fleet",
+            "--operators",
+            "ops1,ops2",
+            "--trainer",
+            "ci",
+            "--router-host",
+            "router.lan",
+            "--router-host",
+            "10.0.0.1",
+        ];
+        match parse(std::iter::once("console").chain(init)) {
+            Ok(Cli {
+                command:
+                    Command::Fleet {
+                        json: false,
+                        action: Some(FleetAction::Init(a)),
+                    },
+                ..
+            }) => {
+                assert_eq!(a.robots, ["r1", "r2"]);
+                assert_eq!(
+                    a.operators.as_deref(),
+                    Some(&["ops1".to_string(), "ops2".into()][..])
+                );
+                assert_eq!(a.trainer.as_deref(), Some("ci"));
+                assert_eq!(a.router_hosts, ["router.lan", "10.0.0.1"]);
+                assert_eq!(a.dir, PathBuf::from("fleet"));
+            }
+            other => panic!("{other:?}"),
+        }
+        // The global --robot (a robot TOML) and --operator (the lease holder) stay what they were.
+        assert_eq!(
+            code(&[
+                "--robot",
+                "a1.toml",
+                "--operator",
+                "ann",
+                "fleet",
+                "init",
+                "--robots",
+                "r1",
+                "--dir",
+                "f"
+            ]),
+            Exit::Ok
+        );
+        assert_eq!(code(&["fleet", "add", "r7", "--dir", "f"]), Exit::Ok);
+        assert_eq!(
+            code(&["fleet", "add", "--operators", "ops3", "--dir", "f"]),
+            Exit::Ok
+        );
+    }
+
+    #[test]
+    fn bad_fleet_lines_are_usage_errors() {
+        assert_eq!(
+            code(&["fleet", "init", "--robots", "r1"]),
+            Exit::Usage,
+            "no --dir"
+        );
+        assert_eq!(
+            code(&["fleet", "init", "--robots", "r 1", "--dir", "f"]),
+            Exit::Usage
+        );
+        assert_eq!(
+            code(&["fleet", "init", "--robots", "r1,", "--dir", "f"]),
+            Exit::Usage
+        );
+        assert_eq!(code(&["fleet", "add", "r/7", "--dir", "f"]), Exit::Usage);
+        assert_eq!(
+            code(&["fleet", "add", "r7", "--dir", "f", "--operators", "agent-x"]),
+            Exit::Usage
+        );
+        assert_eq!(
+            code(&["fleet", "init", "--dir", "f", "--trainer", "router"]),
+            Exit::Usage
+        );
+        assert_eq!(
+            code(&["fleet", "init", "--dir", "f", "--router-host", "tls/x:1"]),
+            Exit::Usage
+        );
+        assert_eq!(
+            code(&["fleet", "init", "--dir", "f", "--days", "0"]),
+            Exit::Usage
+        );
+        assert_eq!(
+            code(&["fleet", "--json", "init", "--dir", "f"]),
+            Exit::Usage
+        );
+    }
+
+    #[test]
     fn bad_lines_are_usage_errors() {
         assert_eq!(code(&[]), Exit::Usage);
         assert_eq!(code(&["cmd", "r01", "jump"]), Exit::Usage);
@@ -333,7 +492,7 @@ mod tests {
         let plain = net(&["fleet"]);
         assert_eq!(
             (plain.file, plain.connect),
-            (None, vec![DEFAULT_CONNECT.to_string()])
+            (None, vec![agent::net_config::DEFAULT_ENDPOINT.to_string()])
         );
 
         // A config file's own endpoints stand: nothing is put over them.

@@ -10,14 +10,15 @@ use std::time::Duration;
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 
-use crate::cli::{Command, LogsAction, Verb};
+use crate::cli::{Command, FleetAction, LogsAction, Verb};
 use crate::disturb_form::validate;
 use crate::exit_code::Exit;
 use crate::fleet::{Fleet, Sort};
-use crate::messages::{DeployOutcome, Disturbance, OperatorCommand, Reply, Update};
+use crate::fleet_init;
+use crate::link::messages::{DeployOutcome, Disturbance, OperatorCommand, Reply, Update};
+use crate::link::source::{FleetLink, LinkError};
 use crate::policy_info::PolicySummary;
 use crate::runtime::parse_targets;
-use crate::source::{FleetLink, LinkError};
 
 /// How long `fleet` listens at most before printing what it has.
 const FLEET_LISTEN: Duration = Duration::from_millis(1000);
@@ -37,7 +38,13 @@ pub async fn run<L: FleetLink>(
             Exit::Usage,
             "demo runs its own fleet; it is not a scriptable command".to_string(),
         )),
-        Command::Fleet { json } => fleet(&*link, timeout.min(FLEET_LISTEN), *json, out).await,
+        Command::Fleet { json, action: None } => {
+            fleet(&*link, timeout.min(FLEET_LISTEN), *json, out).await
+        }
+        Command::Fleet {
+            action: Some(action),
+            ..
+        } => return fleet_files(action, out, err),
         Command::Cmd { robot, verb } => {
             let command = match verb {
                 Verb::Recover => OperatorCommand::Recover,
@@ -126,6 +133,64 @@ pub async fn run<L: FleetLink>(
 }
 
 type Run = Result<(), (Exit, String)>;
+
+/// `console fleet init|add`: makes or completes a secured fleet's files (`fleet_init`; no network), and says which
+/// files it made or changed.
+pub fn fleet_files(action: &FleetAction, out: &mut impl Write, err: &mut impl Write) -> Exit {
+    let report = match action {
+        FleetAction::Init(a) => fleet_init::init(&fleet_init::InitOptions {
+            dir: a.dir.clone(),
+            robots: a.robots.clone(),
+            operators: a.operators.clone(),
+            trainer: a.trainer.clone(),
+            router_hosts: a.router_hosts.clone(),
+            cert_days: a.days,
+        }),
+        FleetAction::Add(a) => fleet_init::add(&fleet_init::AddOptions {
+            dir: a.dir.clone(),
+            robots: a.robots.clone(),
+            operators: a.operators.clone(),
+        }),
+    };
+    let r = match report {
+        Ok(r) => r,
+        Err(e) => {
+            let _ = writeln!(err, "console fleet: {e}");
+            return e.exit();
+        }
+    };
+    for change in [fleet_init::Change::Created, fleet_init::Change::Updated] {
+        for file in r.with(change) {
+            let _ = writeln!(out, "{change} {}", r.dir.join(file).display());
+        }
+    }
+    let kept = r.with(fleet_init::Change::Kept).count();
+    if kept > 0 {
+        let _ = writeln!(out, "kept {kept} files as they were");
+    }
+    for note in &r.notes {
+        let _ = writeln!(err, "note: {note}");
+    }
+    let m = &r.manifest;
+    let or_none = |v: &[String]| {
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join(", ")
+        }
+    };
+    let _ = writeln!(
+        out,
+        "fleet {}: robots {}; operators {}; trainer {}; router {} ({})",
+        r.dir.display(),
+        or_none(&m.robots),
+        or_none(&m.operators),
+        m.trainer,
+        m.router_hosts.join(", "),
+        fleet_init::ROUTER_CONFIG,
+    );
+    Exit::Ok
+}
 
 fn link_err(e: LinkError) -> (Exit, String) {
     (Exit::of(&e), e.to_string())
@@ -257,7 +322,7 @@ async fn logs<L: FleetLink>(
             let pull = link.logs_pull(robot, name, dest, tx);
             tokio::pin!(pull);
             let mut last_tenth = None;
-            let mut report = |p: crate::messages::PullProgress| {
+            let mut report = |p: crate::link::messages::PullProgress| {
                 let tenth = (p.done * 10).checked_div(p.total).unwrap_or(10);
                 if last_tenth != Some(tenth) {
                     let _ = writeln!(

@@ -19,9 +19,9 @@ use agent::robot::{Clock, SimBackend, SimBackendConfig};
 use agent::runtime::{LoopReport, Mode as RuntimeMode, Runtime, RuntimeConfig, RuntimeError};
 
 use crate::fleet::{Fleet, Sort};
-use crate::messages::Update;
-use crate::source::{FleetLink, LinkError};
-use crate::zenoh_link::{LinkOptions, ZenohLink};
+use crate::link::messages::Update;
+use crate::link::source::{FleetLink, LinkError};
+use crate::link::zenoh_link::{LinkOptions, ZenohLink};
 
 /// Why the demo could not start or stop.
 #[derive(Debug, thiserror::Error)]
@@ -67,7 +67,7 @@ impl Default for DemoOptions {
     fn default() -> DemoOptions {
         DemoOptions {
             robots: 3,
-            robot: sim::Robot::shipped_dir().join("aidin8.toml"),
+            robot: sim::Robot::default_toml(),
             policy: None,
             state_hz: 50.0,
             log_dir: None,

@@ -1,7 +1,7 @@
 //! The disturbance panel's form: kick / push / flip / drop, presets and custom values, parsed and checked
 //! before anything is sent. Limits mirror `sim::disturbance` so a bad value is caught here with a message.
 
-use crate::messages::Disturbance;
+use crate::link::messages::Disturbance;
 
 pub const MAX_IMPULSE: f32 = 500.0;
 pub const MAX_DURATION: f32 = 2.0;

@@ -7,11 +7,11 @@
 //! | 2 | usage: bad arguments, out-of-range disturbance values (nothing was sent) |
 //! | 3 | refused: the robot answered with a refusal (reason on stderr); for deploys, any robot refused |
 //! | 4 | unreachable: unknown robot, timeout, link closed, no network client |
-//! | 5 | bad data: a policy file the loader rejects, a pulled log whose checksum does not match |
+//! | 5 | bad data: a policy file the loader rejects, a pulled log whose checksum does not match, a fleet folder whose files do not fit together |
 
 use std::process::ExitCode;
 
-use crate::source::LinkError;
+use crate::link::source::LinkError;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]

@@ -5,7 +5,7 @@ use std::cmp::Ordering;
 use std::collections::BTreeMap;
 use std::time::Duration;
 
-use crate::messages::Update;
+use crate::link::messages::Update;
 use crate::model::RobotView;
 
 /// Fleet table columns, in display order.
@@ -181,7 +181,7 @@ fn compare(a: &RobotView, b: &RobotView, column: Column) -> Ordering {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::messages::{Mode, RobotEvent};
+    use crate::link::messages::{Mode, RobotEvent};
     use crate::model::tests::sample;
 
     fn fleet() -> Fleet {

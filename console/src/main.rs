@@ -16,11 +16,11 @@ use console::app::{App, Tone};
 use console::cli::{self, Cli, Command, DemoArgs, UiArgs};
 use console::demo::{DemoFleet, DemoOptions};
 use console::exit_code::Exit;
-use console::fixture_link::FixtureLink;
+use console::link::fixture_link::FixtureLink;
+use console::link::source::FleetLink;
+use console::link::zenoh_link::{LinkOptions, ZenohLink};
 use console::runtime::{self, RunOptions};
-use console::source::FleetLink;
 use console::terminal::TerminalGuard;
-use console::zenoh_link::{LinkOptions, ZenohLink};
 
 /// Rate of the fake robots' state streams (the agent's default).
 const FIXTURE_RATE_HZ: f64 = 50.0;
@@ -61,6 +61,15 @@ async fn dispatch(cli: Cli) -> Exit {
                 Exit::Internal
             }
         };
+    }
+    if let Command::Fleet {
+        action: Some(action),
+        ..
+    } = &cli.command
+    {
+        // Files only: no robot description, no network.
+        let (mut out, mut err) = (std::io::stdout(), std::io::stderr());
+        return console::commands::fleet_files(action, &mut out, &mut err);
     }
     let spec = match cli.robot_spec() {
         Ok(spec) => spec,

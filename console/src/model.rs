@@ -5,7 +5,7 @@ use std::collections::VecDeque;
 use std::time::Duration;
 
 use crate::history::History;
-use crate::messages::{LoopStats, Mode, StateSample, NUM_JOINTS};
+use crate::link::messages::{LoopStats, Mode, StateSample, NUM_JOINTS};
 
 /// Points kept per chart series: 10 s at the agent's default 50 Hz.
 pub const HISTORY_POINTS: usize = 500;

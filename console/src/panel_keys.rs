@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use crate::app::{App, Tone};
 use crate::disturb_form::DisturbForm;
-use crate::keys::Action;
-use crate::messages::{DeployTargets, OperatorCommand};
+use crate::keymap::Action;
+use crate::link::messages::{DeployTargets, OperatorCommand};
 use crate::panels::{Confirm, DeployPanel, DeployStage, LogsPanel, Panel, Request};
 use crate::policy_info::PolicySummary;
 
@@ -57,7 +57,7 @@ impl App {
                     .and_then(|e| e.as_ref().ok())
                     .and_then(|e| e.get(p.selected));
                 if let Some(entry) = name {
-                    let progress = crate::messages::PullProgress {
+                    let progress = crate::link::messages::PullProgress {
                         done: 0,
                         total: entry.bytes,
                     };

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use crate::disturb_form::DisturbForm;
-use crate::messages::{
+use crate::link::messages::{
     DeployOutcome, DeployTargets, LogEntry, OperatorCommand, PullProgress, PulledLog,
 };
 use crate::policy_info::PolicySummary;
@@ -39,7 +39,7 @@ pub enum Outcome {
     Replied {
         robot: String,
         command: &'static str,
-        result: Result<crate::messages::Reply, String>,
+        result: Result<crate::link::messages::Reply, String>,
     },
     LogsListed {
         robot: String,

@@ -13,10 +13,10 @@ use tokio::sync::mpsc;
 use tokio::time::Instant;
 
 use crate::app::{App, Tone};
-use crate::keys;
-use crate::messages::{DeployTargets, Update};
+use crate::keymap;
+use crate::link::messages::{DeployTargets, Update};
+use crate::link::source::FleetLink;
 use crate::panels::{Outcome, Request};
-use crate::source::FleetLink;
 use crate::views;
 
 /// How the loop runs.
@@ -102,7 +102,7 @@ where
             },
             Some(o) = outcomes.recv() => app.on_outcome(o),
             Some(key) = key_rx.recv() => {
-                if let Some(action) = keys::map(key, app.key_context()) {
+                if let Some(action) = keymap::map(key, app.key_context()) {
                     if let Some(req) = app.handle(action) {
                         spawn_request(link.clone(), req, out_tx.clone(), app.log_dir.clone());
                     }

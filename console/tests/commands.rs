@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use console::cli;
 use console::exit_code::Exit;
-use console::fixture_link::FixtureLink;
+use console::link::fixture_link::FixtureLink;
 
 /// Runs `console --fixture 5 <args>` in-process; returns (exit, stdout, stderr).
 async fn run(args: &[&str]) -> (Exit, String, String) {

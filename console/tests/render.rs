@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use console::app::App;
-use console::fixture::FixtureFleet;
-use console::keys::{Action, RobotKey};
-use console::messages::{LoopStats, Mode, StateSample, Update, NUM_JOINTS};
+use console::keymap::{Action, RobotKey};
+use console::link::fixture::FixtureFleet;
+use console::link::messages::{LoopStats, Mode, StateSample, Update, NUM_JOINTS};
 use console::panels::Outcome;
 use console::policy_info::default_spec;
 use console::views;
@@ -221,7 +221,7 @@ fn confirmation_dialog_and_feedback_line_render() {
     app.on_outcome(Outcome::Replied {
         robot: "r02".into(),
         command: "recover",
-        result: Ok(console::messages::Reply::Refused(
+        result: Ok(console::link::messages::Reply::Refused(
             "e-stop latched; rearm first".into(),
         )),
     });
@@ -264,7 +264,7 @@ fn logs_panel_shows_files_progress_and_saved_path() {
     app.handle(Action::Enter);
     app.on_outcome(Outcome::PullProgress {
         robot: "r01".into(),
-        progress: console::messages::PullProgress {
+        progress: console::link::messages::PullProgress {
             done: 150_000,
             total: 300_000,
         },
@@ -277,7 +277,7 @@ fn logs_panel_shows_files_progress_and_saved_path() {
     assert!(text.contains("50%"), "gauge shows the ratio:\n{text}");
     app.on_outcome(Outcome::Pulled {
         robot: "r01".into(),
-        result: Ok(console::messages::PulledLog {
+        result: Ok(console::link::messages::PulledLog {
             path: PathBuf::from("/data/r01_x.mcap"),
             bytes: 300_000,
             resumed_from: 131_072,

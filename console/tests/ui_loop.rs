@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use console::app::{App, Screen};
-use console::fixture_link::FixtureLink;
+use console::link::fixture_link::FixtureLink;
 use console::panels::Panel;
 use console::policy_info::default_spec;
 use console::runtime::{self, RunOptions};
@@ -43,45 +43,45 @@ async fn loop_draws_the_streaming_fleet() {
 /// A link whose update stream is closed from the start and whose requests all fail.
 struct ClosedLink;
 
-impl console::source::FleetLink for ClosedLink {
-    fn updates(&self) -> tokio::sync::mpsc::Receiver<console::messages::Update> {
+impl console::link::source::FleetLink for ClosedLink {
+    fn updates(&self) -> tokio::sync::mpsc::Receiver<console::link::messages::Update> {
         tokio::sync::mpsc::channel(1).1
     }
     async fn send(
         &self,
         _: &str,
-        _: console::messages::OperatorCommand,
-    ) -> Result<console::messages::Reply, console::source::LinkError> {
-        Err(console::source::LinkError::Closed)
+        _: console::link::messages::OperatorCommand,
+    ) -> Result<console::link::messages::Reply, console::link::source::LinkError> {
+        Err(console::link::source::LinkError::Closed)
     }
     async fn logs_list(
         &self,
         _: &str,
-    ) -> Result<Vec<console::messages::LogEntry>, console::source::LinkError> {
-        Err(console::source::LinkError::Closed)
+    ) -> Result<Vec<console::link::messages::LogEntry>, console::link::source::LinkError> {
+        Err(console::link::source::LinkError::Closed)
     }
     async fn logs_pull(
         &self,
         _: &str,
         _: &str,
         _: &std::path::Path,
-        _: tokio::sync::mpsc::Sender<console::messages::PullProgress>,
-    ) -> Result<console::messages::PulledLog, console::source::LinkError> {
-        Err(console::source::LinkError::Closed)
+        _: tokio::sync::mpsc::Sender<console::link::messages::PullProgress>,
+    ) -> Result<console::link::messages::PulledLog, console::link::source::LinkError> {
+        Err(console::link::source::LinkError::Closed)
     }
     async fn deploy(
         &self,
-        _: console::messages::DeployTargets,
+        _: console::link::messages::DeployTargets,
         _: &std::path::Path,
         _: Option<&str>,
-    ) -> Result<Vec<console::messages::DeployOutcome>, console::source::LinkError> {
-        Err(console::source::LinkError::Closed)
+    ) -> Result<Vec<console::link::messages::DeployOutcome>, console::link::source::LinkError> {
+        Err(console::link::source::LinkError::Closed)
     }
     async fn rollback(
         &self,
-        _: console::messages::DeployTargets,
-    ) -> Result<Vec<console::messages::DeployOutcome>, console::source::LinkError> {
-        Err(console::source::LinkError::Closed)
+        _: console::link::messages::DeployTargets,
+    ) -> Result<Vec<console::link::messages::DeployOutcome>, console::link::source::LinkError> {
+        Err(console::link::source::LinkError::Closed)
     }
 }
 

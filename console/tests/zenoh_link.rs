@@ -11,14 +11,13 @@ use agent::node::{Node, NodeConfig};
 use agent::protocol::RobotId;
 use agent::robot::{Clock, SimBackend, SimBackendConfig};
 use agent::runtime::{Runtime, RuntimeConfig};
-use sha2::{Digest, Sha256};
 use tokio::sync::mpsc;
 
 use console::demo::{headless, DemoOptions};
-use console::messages::{Mode, OperatorCommand, Reply, Update};
+use console::link::messages::{Mode, OperatorCommand, Reply, Update};
+use console::link::source::{FleetLink, LinkError};
+use console::link::zenoh_link::{LinkOptions, ZenohLink};
 use console::policy_info::default_spec;
-use console::source::{FleetLink, LinkError};
-use console::zenoh_link::{LinkOptions, ZenohLink};
 
 fn endpoint() -> String {
     agent::loopback::free_endpoint().expect("a free port")
@@ -79,7 +78,7 @@ async fn commands_are_acked_or_refused_with_the_robots_reason() {
         other => panic!("expected a refusal, got {other:?}"),
     }
     // Disturbances map onto the sim's wire type and are applied.
-    let push = OperatorCommand::Disturb(console::messages::Disturbance::Push {
+    let push = OperatorCommand::Disturb(console::link::messages::Disturbance::Push {
         delta_v: [0.2, 0.0, 0.0],
     });
     assert!(matches!(link.send("r1", push).await, Ok(Reply::Ack)));
@@ -137,10 +136,7 @@ async fn a_recorded_log_is_listed_pulled_and_verified() {
         .expect("pull");
     let bytes = std::fs::read(&pulled.path).expect("pulled file");
     assert_eq!(bytes.len() as u64, pulled.bytes);
-    let sum: String = Sha256::digest(&bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect();
+    let sum = agent::protocol::transfer::sha256_hex(&bytes);
     assert_eq!(sum, pulled.sha256);
     assert!(pulled.path.starts_with(dest.path()));
     let mut last = None;
@@ -193,7 +189,7 @@ async fn headless_demo_runs_another_robot_without_a_foreign_policy() {
             Some(p) => {
                 assert!(own, "{robot} ran {}", p.path.display());
                 assert!(
-                    p.path.ends_with(format!("policies/{robot}/standup.arspol")),
+                    p.path.ends_with(format!("policies/{robot}/ars.arspol")),
                     "{}",
                     p.path.display()
                 );

@@ -249,11 +249,6 @@ impl Env {
         self.init_kind
     }
 
-    /// Time since the episode started (s).
-    pub fn episode_time(&self) -> f32 {
-        self.step_in_episode as f32 * self.config.policy_dt()
-    }
-
     pub fn step_in_episode(&self) -> u32 {
         self.step_in_episode
     }

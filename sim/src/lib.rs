@@ -6,6 +6,7 @@
 pub mod action;
 pub mod disturbance;
 pub mod env;
+pub mod env_batch;
 pub mod error;
 pub mod init_state;
 pub mod observation;
@@ -17,12 +18,12 @@ pub mod scene;
 pub mod state;
 pub mod terrain;
 pub mod urdf;
-pub mod vec_env;
 pub mod world;
 
 pub use action::{joint_targets, ACTION_DIM};
 pub use disturbance::Disturbance;
 pub use env::{Env, EnvConfig, StepOutcome};
+pub use env_batch::{Buffers, EnvBatch, StepBuffers};
 pub use error::{Result, SimError};
 pub use init_state::{InitConfig, InitKind};
 pub use observation::{build_observation, ObsNoise, OBS_DIM};
@@ -31,5 +32,4 @@ pub use rapier3d::math::{Pose, Rotation, Vector};
 pub use robot::{OverlappingShapes, Robot, NUM_JOINTS, NUM_LEGS};
 pub use state::RobotState;
 pub use terrain::{Terrain, TerrainConfig};
-pub use vec_env::{Buffers, StepBuffers, VecEnv};
 pub use world::{BodyParams, Fault, PhysicsParams, World};

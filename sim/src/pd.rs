@@ -52,8 +52,12 @@ impl From<PerJoint> for RawPerJoint {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorConfig {
-    pub kp: f32,
-    pub kd: f32,
+    /// Position gain (N·m/rad); absent: [`default_kp`] of the legs' torque limits.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kp: Option<f32>,
+    /// Velocity gain (N·m·s/rad); absent: kp × [`DEFAULT_KD_PER_KP`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kd: Option<f32>,
     /// Peak torque (N·m); the URDF's `<limit effort>` of each joint when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub torque_limit: Option<PerJoint>,
@@ -89,6 +93,21 @@ pub struct Actuators {
     pub hip_torque_limit: f32,
 }
 
+/// kd / kp when the TOML gives no kd (s): legged_gym's ratio for the A1 and ANYmal (0.5 / 20, 2 / 80).
+pub const DEFAULT_KD_PER_KP: f32 = 1.0 / 40.0;
+
+/// The position gain that lets the policy ask for a leg's whole torque: the action moves a PD target at most
+/// `ACTION_SCALE · ACTION_CLIP` (0.5 rad) from the joint angle, so kp · 0.5 rad is the most torque it can command;
+/// kp = the largest hip or knee torque limit / 0.5 rad makes that the motor's limit.
+pub fn default_kp(torque_limit: &[f32; NUM_JOINTS]) -> f32 {
+    let reach = crate::action::ACTION_SCALE * crate::action::ACTION_CLIP;
+    let leg = (0..NUM_JOINTS)
+        .filter(|j| j % 3 != 0)
+        .map(|j| torque_limit[j])
+        .fold(0.0f32, f32::max);
+    leg / reach
+}
+
 impl ActuatorConfig {
     /// Resolves the limits against the URDF's per-joint `effort` and `velocity`, and checks every range; the error
     /// names the bad value.
@@ -121,9 +140,10 @@ impl ActuatorConfig {
             "velocity_limit",
             "velocity",
         )?;
+        let kp = self.kp.unwrap_or_else(|| default_kp(&torque_limit));
         let act = Actuators {
-            kp: self.kp,
-            kd: self.kd,
+            kp,
+            kd: self.kd.unwrap_or(kp * DEFAULT_KD_PER_KP),
             torque_limit,
             velocity_limit,
             torque_speed_knee: self.torque_speed_knee,
@@ -326,6 +346,27 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("got 2 numbers"), "{e}");
+    }
+
+    #[test]
+    fn gains_default_to_the_legs_torque_within_the_policys_reach() {
+        let cfg: ActuatorConfig =
+            toml::from_str("torque_speed_knee = 0.6\narmature = 0.0\ndamping = 0.0\n").unwrap();
+        let names: Vec<String> = (0..NUM_JOINTS).map(|j| format!("j{j}")).collect();
+        // The A1's URDF: 20 N·m abduction, 55 thigh and calf (the abduction's limit does not count).
+        let effort: [f32; NUM_JOINTS] =
+            std::array::from_fn(|j| if j % 3 == 0 { 20.0 } else { 55.0 });
+        let a = cfg.resolve(&effort, &[21.0; NUM_JOINTS], &names).unwrap();
+        assert_eq!((a.kp, a.kd), (110.0, 2.75));
+        // At the policy's reach (a target 0.5 rad away) the PD asks for exactly the knee's limit.
+        assert_eq!(a.torque(2, 0.5, 0.0, 0.0), 55.0);
+        // Given, they stand.
+        let own: ActuatorConfig = toml::from_str(
+            "kp = 20.0\nkd = 0.5\ntorque_speed_knee = 0.6\narmature = 0.0\ndamping = 0.0\n",
+        )
+        .unwrap();
+        let a = own.resolve(&effort, &[21.0; NUM_JOINTS], &names).unwrap();
+        assert_eq!((a.kp, a.kd), (20.0, 0.5));
     }
 
     #[test]

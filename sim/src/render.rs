@@ -425,12 +425,6 @@ impl Image {
             self.rgb[i..i + 3].copy_from_slice(&color);
         }
     }
-
-    /// Binary PPM (P6), the simplest format any viewer or converter reads.
-    pub fn write_ppm<W: Write>(&self, mut out: W) -> io::Result<()> {
-        write!(out, "P6\n{} {}\n255\n", self.width, self.height)?;
-        out.write_all(&self.rgb)
-    }
 }
 
 /// Renders one image, one ray per pixel.

@@ -131,7 +131,12 @@ impl Robot {
 
     /// The robot shipped with the repository (AiDIN-VIII class, 60 kg).
     pub fn aidin8() -> Result<Self> {
-        Self::load(Self::shipped_dir().join("aidin8.toml"))
+        Self::load(Self::default_toml())
+    }
+
+    /// The description every binary's `--robot` defaults to: the shipped aidin8.
+    pub fn default_toml() -> PathBuf {
+        Self::shipped_dir().join("aidin8.toml")
     }
 
     /// The directory holding the shipped robot descriptions.

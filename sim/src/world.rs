@@ -277,10 +277,6 @@ impl World {
         &self.terrain
     }
 
-    pub fn body_params(&self) -> BodyParams {
-        self.body
-    }
-
     pub fn dt(&self) -> f32 {
         self.physics.dt
     }

@@ -107,6 +107,8 @@ fn published_urdfs_load_as_vendors_write_them() {
     assert_eq!(act.torque_limit[11], 55.0);
     assert_eq!(act.velocity_limit[3], 52.4);
     assert_eq!(act.velocity_limit[4], 28.6);
+    // The TOML gives no gains: kp puts the 55 N·m within the policy's 0.5 rad reach, kd = kp / 40.
+    assert_eq!((act.kp, act.kd), (110.0, 2.75));
     // No torque map: no hip motor to overload.
     assert_eq!(act.hip_overloads(&[1e3; NUM_JOINTS]), 0);
     // The success height derives from how the robot stands.
@@ -120,6 +122,7 @@ fn published_urdfs_load_as_vendors_write_them() {
     );
     assert_eq!(anymal.actuators().velocity_limit[0], 15.0);
     assert_eq!(anymal.actuators().velocity_limit[3], 20.0);
+    assert_eq!((anymal.actuators().kp, anymal.actuators().kd), (160.0, 4.0));
 }
 
 fn a1_with(edit: impl Fn(String) -> String) -> Result<Robot, sim::SimError> {

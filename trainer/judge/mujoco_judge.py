@@ -132,8 +132,7 @@ def load_robot(toml_path):
         root = ET.parse(urdf).getroot()
         for key in ("name", "joints", "actuators", "postures"):
             cfg[key]
-        for key in ("kp", "kd", "torque_speed_knee"):
-            cfg["actuators"][key]
+        cfg["actuators"]["torque_speed_knee"]
         cfg["postures"]["standing"]
     except OSError as e:
         fail(f"{e.filename}: {e.strerror}")
@@ -153,6 +152,10 @@ def load_robot(toml_path):
             fail(f"joint {n!r} has no <limit> in {urdf}")
     effort = per_joint(act_cfg.get("torque_limit")) or [limits[n][0] for n in names]
     velocity = per_joint(act_cfg.get("velocity_limit")) or [limits[n][1] for n in names]
+    # Gains left out of the TOML, as sim::pd::default_kp: the legs' largest torque within the action's reach of
+    # 0.1 * 5 rad, and kd = kp / 40.
+    act_cfg.setdefault("kp", max(effort[j] for j in range(len(names)) if j % 3 != 0) / (0.1 * 5.0))
+    act_cfg.setdefault("kd", act_cfg["kp"] / 40.0)
     return cfg, urdf, np.array(effort), np.array(velocity)
 
 

@@ -1,69 +1,28 @@
-//! PPO in burn, rewards, the two-phase ARS pipeline, evaluation and reports; exports policies to
-//! the agent format.
+//! PPO in burn, the two-phase ARS pipeline, evaluation, reports and deployment of policies to the agent.
 //!
-//! The robot side: [`task`] (paper tasks as TOML), [`reward`] (Table 1, one function per term), [`robot_env`]
-//! (the sim as a PPO environment), [`preset`] (`cpu`, `paper`, `tiny`), [`train`] (the loop behind `trainer train`),
-//! [`eval`] (success rate and smoothness in the agent's runtime), [`judge`] (the same evaluation in MuJoCo, a second
-//! physics engine) and [`policy_io`] (export to the agent format).
+//! Where to start reading:
+//! - [`rl`]: the robot-free PPO library (rsl_rl semantics, paper Table 3) over any [`VecEnv`]: [`Ppo`], Gaussian and
+//!   categorical action heads, observation normalisation, checkpoints that resume training, export of the actor.
+//! - [`envs`]: the robot simulation as PPO environments (a task's reward; the selector over frozen skills).
+//! - [`reference`](mod@reference): scripted references, their automatic tuning to a robot, and imitation teachers.
+//! - [`ars`]: tasks and rewards (Table 1), presets (`cpu`, `paper`, `tiny`), [`ars::train`] (`trainer train`),
+//!   [`ars::eval`] (success and smoothness in the agent's runtime), [`ars::judge`] (the same in MuJoCo),
+//!   [`ars::pipeline`] and [`ars::report`].
+//! - [`deploy`]: `trainer keygen` / `sign` (ed25519 policy signatures) and, with the default feature `net`,
+//!   `trainer push` (eval gate, canary, rollout over Zenoh). `--no-default-features` builds without Zenoh.
 //!
-//! The learning core: [`ppo::Ppo`] (rsl_rl semantics, paper Table 3) over any
-//! [`vec_env::VecEnv`], with Gaussian and categorical action heads, observation normalisation,
-//! checkpoints that resume training, and an export of the actor as plain data.
-//!
-//! Fleet side: [`keys`] (`trainer keygen` / `sign`: ed25519 policy signatures) and, with the default feature `net`,
-//! [`push`] (`trainer push`: eval gate, canary, rollout over Zenoh). `--no-default-features` builds without Zenoh.
+//! [`act`] is the one interface all of them use for "a policy": an action for an observation.
 
 pub mod act;
-pub mod actor_critic;
-pub mod adaptive_lr;
-pub mod allocator;
-pub mod animation;
-pub mod arm_choice;
-pub mod backend;
-pub mod bf16;
-pub mod categorical;
-pub mod checkpoint;
-pub mod config;
-pub mod distribution;
-mod elu_kernels;
-pub mod eval;
-pub mod export;
-mod flex_gemm;
-pub mod fused_linear;
-pub mod gae;
-pub mod gaussian;
-pub mod grad_clip;
-pub mod imitation;
-pub mod judge;
-pub mod keys;
-pub mod loss;
-pub mod normalizer;
-pub mod pipeline;
-pub mod plot;
-pub mod point_mass;
-pub mod policy_io;
-pub mod ppo;
-pub mod preset;
-#[cfg(feature = "net")]
-pub mod push;
-pub mod report;
-pub mod reward;
-pub mod robot_env;
-pub mod roll_over;
-pub mod rollout;
-pub mod scripted;
-pub mod selector_env;
-pub mod storage;
-pub mod task;
-pub mod tilt_switch;
-pub mod train;
-pub mod tune;
-pub mod update;
-pub mod vec_env;
+pub mod ars;
+pub mod deploy;
+pub mod envs;
+pub mod reference;
+pub mod rl;
 
-pub use config::{Activation, DistributionKind, LrSchedule, PpoConfig};
-pub use export::ExportedMlp;
-pub use ppo::{Ppo, PpoError};
-pub use rollout::CollectStats;
-pub use update::UpdateStats;
-pub use vec_env::VecEnv;
+pub use rl::algorithms::config::{Activation, DistributionKind, LrSchedule, PpoConfig};
+pub use rl::algorithms::ppo::{Ppo, PpoError};
+pub use rl::algorithms::update::UpdateStats;
+pub use rl::export::ExportedMlp;
+pub use rl::rollout::CollectStats;
+pub use rl::vec_env::VecEnv;

@@ -1,7 +1,7 @@
 //! The imitation term pulls the learner's mean action onto a teacher's on the states the learner visits.
 
-use trainer::imitation::Teacher;
-use trainer::point_mass::{PointMassEnv, ACT_DIM, OBS_DIM};
+use trainer::rl::algorithms::imitation::Teacher;
+use trainer::rl::test_envs::point_mass::{PointMassEnv, ACT_DIM, OBS_DIM};
 use trainer::{Ppo, PpoConfig, VecEnv};
 
 /// A teacher that ignores the state and always asks for the same push.

@@ -1,12 +1,12 @@
 //! The second physics engine as judge: the shipped ARS policy run in MuJoCo on the same URDF, with the same PD law,
 //! observation, action mapping and success rule (`trainer/judge/mujoco_judge.py`), and `trainer push`'s gate on it.
-//! Needs `python3` with the PyPI packages of `trainer::judge::PACKAGES` (`.ci/run` installs them).
+//! Needs `python3` with the PyPI packages of `trainer::ars::judge::PACKAGES` (`.ci/run` installs them).
 
 use std::path::{Path, PathBuf};
 
 use agent::policy::{Controller, PolicyFile, TrainingMeta};
-use trainer::judge::{judge, JudgeConfig, JudgeError};
-use trainer::push::{check_second_engine, PushError, SecondEngine};
+use trainer::ars::judge::{judge, JudgeConfig, JudgeError};
+use trainer::deploy::push::{check_second_engine, PushError, SecondEngine};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -8,10 +8,10 @@ use agent::policy::{Kind, PolicyFile};
 use sim::Robot;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use trainer::pipeline::{plan, run_pipeline, stage_policy, Observer, PlannedStage};
-use trainer::policy_io::robot_spec;
-use trainer::preset::Preset;
-use trainer::train::Progress;
+use trainer::ars::pipeline::{plan, run_pipeline, stage_policy, Observer, PlannedStage};
+use trainer::ars::policy_io::robot_spec;
+use trainer::ars::preset::Preset;
+use trainer::ars::train::Progress;
 
 #[derive(Default)]
 struct Seen {
@@ -83,8 +83,8 @@ fn the_pipeline_runs_every_stage_skips_finished_ones_and_resumes_a_stopped_one()
     assert_eq!(seen.started.len(), stages.len() - 4);
     assert!(out.join("pipeline.json").exists());
     // The stand-up reference was searched once, before the first stage, and kept.
-    let tuned: trainer::tune::TuneRecord = serde_json::from_str(
-        &std::fs::read_to_string(out.join(trainer::pipeline::TUNED_REFERENCE)).unwrap(),
+    let tuned: trainer::reference::tune::TuneRecord = serde_json::from_str(
+        &std::fs::read_to_string(out.join(trainer::ars::pipeline::TUNED_REFERENCE)).unwrap(),
     )
     .unwrap();
     assert_eq!((tuned.robot.as_str(), tuned.steps.len()), ("aidin8", 1));
@@ -121,11 +121,12 @@ fn the_pipeline_runs_every_stage_skips_finished_ones_and_resumes_a_stopped_one()
 
     // The report evaluates every family and writes its files.
     let dest = out.join("report");
-    let mujoco = trainer::judge::SecondEngine {
+    let mujoco = trainer::ars::judge::SecondEngine {
         robot_toml: sim::Robot::shipped_dir().join("aidin8.toml"),
         judge: Default::default(),
     };
-    let report = trainer::report::report(&out, &dest, robot.clone(), 2, Some(&mujoco)).unwrap();
+    let report =
+        trainer::ars::report::report(&out, &dest, robot.clone(), 2, Some(&mujoco)).unwrap();
     assert!(
         report
             .table

@@ -20,7 +20,7 @@ use agent::policy::{
 use agent::protocol::{RefusalCode, RobotId};
 use agent::robot::{Clock, SimBackend, SimBackendConfig};
 use agent::runtime::{Runtime, RuntimeConfig};
-use trainer::push::{check_eval, push, PushArgs, PushError, Targets};
+use trainer::deploy::push::{check_eval, push, PushArgs, PushError, Targets};
 
 fn robot() -> Arc<sim::Robot> {
     Arc::new(sim::Robot::aidin8().expect("shipped robot"))
@@ -152,7 +152,7 @@ impl RobotLink for Recovering {
     }
 }
 
-fn outcome<'a>(r: &'a trainer::push::PushReport, robot: &str) -> &'a Outcome {
+fn outcome<'a>(r: &'a trainer::deploy::push::PushReport, robot: &str) -> &'a Outcome {
     &r.outcomes
         .iter()
         .find(|o| o.robot.as_str() == robot)

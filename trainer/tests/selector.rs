@@ -3,8 +3,8 @@
 //! frozen skills (the same `SelectorEnv` the robot's selector trains in) must learn to pick it.
 
 use agent::policy::{Activation, Controller, Layer, Mlp};
-use trainer::point_mass::{PointMassEnv, ACT_DIM, MAX_FORCE, OBS_DIM};
-use trainer::selector_env::{SelectorEnv, SelectorEnvError};
+use trainer::envs::selector_env::{SelectorEnv, SelectorEnvError};
+use trainer::rl::test_envs::point_mass::{PointMassEnv, ACT_DIM, MAX_FORCE, OBS_DIM};
 use trainer::{DistributionKind, Ppo, PpoConfig, VecEnv};
 
 /// A skill that always pushes along x with `fx`.

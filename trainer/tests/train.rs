@@ -5,7 +5,7 @@ mod common;
 use sim::Robot;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
-use trainer::train::{train, TrainArgs, TrainError};
+use trainer::ars::train::{train, TrainArgs, TrainError};
 
 fn args(out: &std::path::Path, resume: bool, iterations: u64) -> TrainArgs {
     TrainArgs {

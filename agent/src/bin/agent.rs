@@ -18,7 +18,7 @@ use clap::{Parser, ValueEnum};
 
 use agent::fake_link::FakeLink;
 use agent::link::RobotLink;
-use agent::net_config::NetConfig;
+use agent::net_config::NetArgs;
 use agent::node::{Node, NodeConfig};
 use agent::policy::{PolicyFile, RobotSpec, TrustedKeys};
 use agent::protocol::RobotId;
@@ -46,21 +46,13 @@ struct Args {
     #[arg(long)]
     policy: Option<PathBuf>,
     /// Robot description (TOML beside its URDF).
-    #[arg(long, default_value_os_t = sim::Robot::shipped_dir().join("aidin8.toml"))]
+    #[arg(long, default_value_os_t = sim::Robot::default_toml())]
     robot: PathBuf,
     /// Start recovering by itself when a fall is detected.
     #[arg(long)]
     auto_recover: bool,
-    /// Zenoh json5 config (mode, endpoints, TLS, ACL); --listen/--connect override its endpoints.
-    #[arg(long)]
-    zenoh_config: Option<PathBuf>,
-    /// Endpoint to listen on (repeatable), e.g. tcp/127.0.0.1:7447; without it and without --zenoh-config:
-    /// tcp/127.0.0.1:7447 (a config file's own endpoints stand unless this is given).
-    #[arg(long)]
-    listen: Vec<String>,
-    /// Endpoint to connect to (repeatable).
-    #[arg(long)]
-    connect: Vec<String>,
+    #[command(flatten)]
+    net: NetArgs,
     /// Directory for MCAP logs; none records nothing.
     #[arg(long)]
     log_dir: Option<PathBuf>,
@@ -156,16 +148,7 @@ fn main() -> Result<()> {
             Arc::new(handle)
         }
     };
-    let net = NetConfig {
-        file: args.zenoh_config.clone(),
-        mode: None,
-        listen: if args.listen.is_empty() && args.zenoh_config.is_none() {
-            vec!["tcp/127.0.0.1:7447".to_string()]
-        } else {
-            args.listen.clone()
-        },
-        connect: args.connect.clone(),
-    };
+    let net = args.net.server();
     let mut config = NodeConfig::new(robot.clone(), spec, net);
     config.state_hz = args.state_hz;
     config.log_dir = args.log_dir.clone();

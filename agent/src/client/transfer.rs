@@ -9,7 +9,7 @@ use sha2::{Digest, Sha256};
 
 use super::{Client, ClientError};
 use crate::policy::PolicySignature;
-use crate::protocol::transfer::{b64_decode, b64_encode, hex, sha256_hex};
+use crate::protocol::transfer::{b64_decode, b64_encode, sha256_hex};
 use crate::protocol::{
     LogFileInfo, LogOp, LogReply, LogRequest, LogResult, PolicyOp, PolicyReply, PolicyRequest,
     PolicyResult, RobotId, WireSignature, MAX_CHUNK_BYTES, VERSION,
@@ -229,7 +229,7 @@ fn file_sha256(path: &Path) -> std::io::Result<String> {
     loop {
         let n = f.read(&mut buf)?;
         if n == 0 {
-            return Ok(hex(&h.finalize()));
+            return Ok(hex::encode(h.finalize()));
         }
         h.update(&buf[..n]);
     }

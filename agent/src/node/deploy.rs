@@ -12,7 +12,7 @@ use sha2::{Digest, Sha256};
 use crate::link::EventKind;
 use crate::policy::{PolicyFile, PolicySignature, MAX_FILE_BYTES};
 use crate::protocol::messages::MAX_POLICY_REQUEST_BYTES;
-use crate::protocol::transfer::{b64_decode, hex, sha256_hex};
+use crate::protocol::transfer::{b64_decode, sha256_hex};
 use crate::protocol::{
     decode, encode, PolicyOp, PolicyReply, PolicyRequest, PolicyResult, RefusalCode,
     MAX_CHUNK_BYTES, VERSION,
@@ -246,7 +246,7 @@ fn execute(sh: &Shared, req: &PolicyRequest) -> PolicyResult {
 }
 
 fn commit(sh: &Shared, up: Upload) -> PolicyResult {
-    let digest = hex(&Sha256::digest(&up.bytes));
+    let digest = hex::encode(Sha256::digest(&up.bytes));
     if digest != up.sha256 {
         return refused(
             RefusalCode::Checksum,

@@ -10,7 +10,7 @@ use std::time::UNIX_EPOCH;
 use sha2::{Digest, Sha256};
 
 use crate::protocol::messages::MAX_LOG_REQUEST_BYTES;
-use crate::protocol::transfer::{b64_encode, hex, sha256_hex};
+use crate::protocol::transfer::{b64_encode, sha256_hex};
 use crate::protocol::{
     decode, encode, LogFileInfo, LogOp, LogReply, LogRequest, LogResult, RefusalCode,
     MAX_CHUNK_BYTES, VERSION,
@@ -154,7 +154,7 @@ fn digest(path: &Path) -> std::io::Result<(u64, String)> {
     loop {
         let n = f.read(&mut buf)?;
         if n == 0 {
-            return Ok((size, hex(&h.finalize())));
+            return Ok((size, hex::encode(h.finalize())));
         }
         size += n as u64;
         h.update(&buf[..n]);

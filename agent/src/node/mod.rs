@@ -252,11 +252,6 @@ impl Node {
         &self.session
     }
 
-    /// Why recording stopped, if it did.
-    pub fn recorder_stopped(&self) -> Option<String> {
-        self.shared.recorder.as_ref().and_then(Recorder::stopped)
-    }
-
     /// Withdraws the liveliness token, stops the tasks and closes the session.
     pub async fn close(mut self) -> Result<(), NetError> {
         for t in &self.tasks {

@@ -11,8 +11,7 @@ use super::{commands, deploy};
 use crate::fake_link::FakeLink;
 use crate::lease::LeaseTable;
 use crate::link::{EventKind, Mode, RobotLink};
-use crate::policy::synth::random_mlp;
-use crate::policy::{Controller, PolicyFile, RobotSpec, TrainingMeta};
+use crate::policy::RobotSpec;
 use crate::protocol::transfer::{b64_encode, sha256_hex};
 use crate::protocol::{ErrorCode, ErrorReply, RobotId};
 use crate::replay::ReplayGuard;
@@ -26,17 +25,7 @@ fn spec() -> RobotSpec {
 }
 
 pub(crate) fn policy_bytes(seed: u64) -> Vec<u8> {
-    let joints = (0..12).map(|i| format!("j{i}")).collect();
-    let actor = random_mlp("actor", &[45, 16, 12], true, seed).expect("valid network");
-    PolicyFile::new(
-        "aidin8",
-        joints,
-        0.1,
-        Controller::single(actor),
-        TrainingMeta::default(),
-    )
-    .and_then(|p| p.to_bytes())
-    .expect("valid policy")
+    crate::policy::synth::policy_file_bytes(&[45, 16, 12], seed).expect("valid policy")
 }
 
 fn shared(link: Arc<FakeLink>) -> Shared {

@@ -196,8 +196,8 @@ pub(crate) fn decode(bytes: &[u8], expect: &RobotSpec) -> Result<PolicyFile, Pol
     let computed = Sha256::digest(body);
     if computed.as_slice() != stored {
         return Err(PolicyError::ChecksumMismatch {
-            stored: hex(stored),
-            computed: hex(&computed),
+            stored: hex::encode(stored),
+            computed: hex::encode(computed),
         });
     }
     header_checks::build(header, &body[header_end as usize..], expect)
@@ -205,8 +205,4 @@ pub(crate) fn decode(bytes: &[u8], expect: &RobotSpec) -> Result<PolicyFile, Pol
 
 fn read_u32(bytes: &[u8], at: usize) -> u32 {
     u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]])
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }

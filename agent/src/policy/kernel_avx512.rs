@@ -3,7 +3,7 @@
 //!
 //! Why it looks like this (measured on the AMD EPYC (Zen 4) this project runs on, 45-512-256-128-12, batch 1):
 //! - The bound is the weight stream, not arithmetic: the 739 KiB of f32 weights live in L2 (1 MiB per core), and L2
-//!   delivers about 32 bytes per cycle (bench_policy's "L2 read" floor, ~105-117 GB/s), half a 512-bit load per
+//!   delivers about 32 bytes per cycle (the inference bench's "L2 read" floor, ~105-117 GB/s), half a 512-bit load per
 //!   cycle, while the FMA units take one 512-bit FMA per cycle. So the kernel reads the weights once, in order, with
 //!   64-byte aligned loads: one 32-output panel row is exactly two cache lines, two `zmm` loads.
 //! - Four input rows per step, each into its own pair of accumulators: 8 independent FMA chains, which covers FMA

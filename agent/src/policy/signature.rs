@@ -69,10 +69,6 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SignatureError + '_ {
     }
 }
 
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
-}
-
 /// Exactly `N` bytes from lowercase or uppercase hex.
 fn unhex<const N: usize>(text: &str, what: &str) -> Result<[u8; N], SignatureError> {
     if text.len() != 2 * N {
@@ -82,12 +78,12 @@ fn unhex<const N: usize>(text: &str, what: &str) -> Result<[u8; N], SignatureErr
         ));
     }
     let mut out = [0u8; N];
-    for (i, pair) in text.as_bytes().chunks(2).enumerate() {
-        let digits = std::str::from_utf8(pair).ok();
-        out[i] = digits
-            .and_then(|d| u8::from_str_radix(d, 16).ok())
-            .ok_or_else(|| format_err(what, format!("not hex at digit {}", 2 * i + 1)))?;
-    }
+    hex::decode_to_slice(text, &mut out).map_err(|e| match e {
+        hex::FromHexError::InvalidHexCharacter { index, .. } => {
+            format_err(what, format!("not hex at digit {}", index + 1))
+        }
+        other => format_err(what, other.to_string()),
+    })?;
     Ok(out)
 }
 
@@ -180,7 +176,7 @@ impl PublicKey {
 
     /// The text of a `.pub` file.
     pub fn to_text(&self) -> String {
-        format!("{PUBLIC_HEADER}\n{}\n", hex(self.0.as_bytes()))
+        format!("{PUBLIC_HEADER}\n{}\n", hex::encode(self.0.as_bytes()))
     }
 
     pub fn save(&self, path: &Path) -> Result<(), SignatureError> {
@@ -189,7 +185,7 @@ impl PublicKey {
 
     /// First 8 bytes of the SHA-256 of the key, in hex.
     pub fn key_id(&self) -> String {
-        hex(&Sha256::digest(self.0.as_bytes())[..8])
+        hex::encode(&Sha256::digest(self.0.as_bytes())[..8])
     }
 
     /// Checks `sig` over `bytes` (strict verification: no malleable or small-order forms).
@@ -247,7 +243,7 @@ impl SecretKey {
 
     /// The text of a `.key` file.
     pub fn to_text(&self) -> String {
-        format!("{SECRET_HEADER}\n{}\n", hex(self.0.as_bytes()))
+        format!("{SECRET_HEADER}\n{}\n", hex::encode(self.0.as_bytes()))
     }
 
     /// Writes a new `.key` file, mode 0600.
@@ -290,7 +286,7 @@ impl PolicySignature {
 
     /// The 64 signature bytes in hex.
     pub fn signature_hex(&self) -> String {
-        hex(&self.signature.to_bytes())
+        hex::encode(self.signature.to_bytes())
     }
 
     /// Reads the text of a `.sig` file.

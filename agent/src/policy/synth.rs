@@ -57,6 +57,21 @@ pub fn random_mlp(
     Mlp::new(name, widths.to_vec(), Activation::Elu, normaliser, layers)
 }
 
+/// The bytes of a valid aidin8 policy file (joints `j0`…`j11`, action scale 0.1) over a random single network of
+/// `widths` (45 in, 12 out) from `seed`: what deploy and transfer tests send.
+pub fn policy_file_bytes(widths: &[usize], seed: u64) -> Result<Vec<u8>, PolicyError> {
+    let joints = (0..12).map(|i| format!("j{i}")).collect();
+    let actor = random_mlp("actor", widths, true, seed)?;
+    super::PolicyFile::new(
+        "aidin8",
+        joints,
+        0.1,
+        Controller::single(actor),
+        super::TrainingMeta::default(),
+    )?
+    .to_bytes()
+}
+
 /// An ELU MLP whose every output is zero: as a policy, q_des = q, a robot that goes limp and never gets up.
 pub fn zero_mlp(name: &str, widths: &[usize]) -> Result<Mlp, PolicyError> {
     let layers = widths

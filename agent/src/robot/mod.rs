@@ -1,13 +1,13 @@
 //! The hardware seam: everything the control thread needs from a robot, and nothing else.
 //!
 //! # Writing a backend
-//! A hardware backend is one new file implementing [`Robot`]. The control thread calls, once per PD period:
+//! A hardware backend is one new file implementing [`Backend`]. The control thread calls, once per PD period:
 //!
-//! 1. [`Robot::read`] — fill a [`sim::RobotState`] from the encoders and the state estimator (base orientation,
+//! 1. [`Backend::read`] — fill a [`sim::RobotState`] from the encoders and the state estimator (base orientation,
 //!    velocities in the body frame, projected gravity, height above the ground, joint q / q̇ / τ, foot contacts);
-//! 2. [`Robot::write`] — the joint position targets `q_des` that the PD servo tracks from now on (the drives' own PD
+//! 2. [`Backend::write`] — the joint position targets `q_des` that the PD servo tracks from now on (the drives' own PD
 //!    on hardware; gains are the robot's, see [`RobotInfo`]);
-//! 3. [`Robot::tick_pd`] — advance one PD period. In simulation this is one physics step; on hardware the PD runs
+//! 3. [`Backend::tick_pd`] — advance one PD period. In simulation this is one physics step; on hardware the PD runs
 //!    inside the drives, so this blocks until the next bus cycle (or the next period of a hardware timer). The
 //!    backend owns the pacing: the control thread never sleeps by itself.
 //!
@@ -15,7 +15,7 @@
 //! - no heap allocation, no lock another thread can hold, no blocking I/O except the bus transfer itself;
 //! - errors are [`BackendError`], which is `Copy` and carries only `&'static str` reasons, so reporting one
 //!   allocates nothing;
-//! - [`Robot::disturb`] is for simulators; a hardware backend returns [`BackendError::NotSimulated`] with a reason.
+//! - [`Backend::disturb`] is for simulators; a hardware backend returns [`BackendError::NotSimulated`] with a reason.
 //!
 //! Damping (the `damp` and `estop` modes) is expressed through the same `write`: the control thread writes the
 //! measured position as the target every PD period, so the servo's torque is `kp·0 − kd·q̇`, pure damping.
@@ -76,7 +76,7 @@ impl RobotInfo {
 }
 
 /// A robot the control thread can drive: simulated or real. See the module docs for the calling sequence.
-pub trait Robot: Send {
+pub trait Backend: Send {
     /// The robot's description (name, standing posture, limits, gains).
     fn info(&self) -> &RobotInfo;
 

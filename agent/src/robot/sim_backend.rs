@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use sim::{Disturbance, PhysicsParams, Pose, RobotState, Terrain, World, NUM_JOINTS};
 
-use super::{BackendError, Robot, RobotInfo};
+use super::{Backend, BackendError, RobotInfo};
 
 /// How `tick_pd` relates to real time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
@@ -112,7 +112,7 @@ impl SimBackend {
     }
 }
 
-impl Robot for SimBackend {
+impl Backend for SimBackend {
     fn info(&self) -> &RobotInfo {
         &self.info
     }

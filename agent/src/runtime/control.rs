@@ -19,7 +19,7 @@ use super::safety::{all_finite, FallUpdate, Safety};
 use super::snapshot::{Snapshot, SnapshotWriter};
 use super::stats::{LoopStats, PeriodHistogram};
 use super::swap::{LoadedPolicy, PolicySlots};
-use crate::robot::Robot;
+use crate::robot::Backend;
 
 /// Commands taken per tick at most, so that a flood cannot stretch one tick.
 const COMMANDS_PER_TICK: usize = 8;
@@ -35,7 +35,7 @@ pub struct LoopReport {
 }
 
 pub(crate) struct ControlLoop {
-    robot: Box<dyn Robot>,
+    robot: Box<dyn Backend>,
     shared: Arc<Shared>,
     snapshots: SnapshotWriter,
     policies: PolicySlots,
@@ -69,7 +69,7 @@ pub(crate) struct ControlLoop {
 
 impl ControlLoop {
     pub fn new(
-        robot: Box<dyn Robot>,
+        robot: Box<dyn Backend>,
         shared: Arc<Shared>,
         snapshots: SnapshotWriter,
         policy: Option<Box<LoadedPolicy>>,

@@ -144,11 +144,6 @@ impl RuntimeHandle {
         self.ids().get(&slot).cloned()
     }
 
-    /// The robot's name: policy files must be for it.
-    pub fn robot_name(&self) -> &str {
-        &self.shared.spec.name
-    }
-
     /// True for a simulated robot (disturbances allowed).
     pub fn is_simulated(&self) -> bool {
         self.shared.simulated

@@ -1,4 +1,4 @@
-//! The on-robot runtime: one real-time control thread driving a [`Robot`](crate::robot::Robot) backend, and a
+//! The on-robot runtime: one real-time control thread driving a [`Backend`](crate::robot::Backend) backend, and a
 //! [`RuntimeHandle`] through which network tasks command it.
 //!
 //! # Threads

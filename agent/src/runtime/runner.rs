@@ -15,7 +15,7 @@ use super::handle::RuntimeHandle;
 use super::snapshot::{snapshot_channel, Snapshot};
 use super::swap::{LoadedPolicy, PolicySlots};
 use crate::policy::{PolicyFile, RobotSpec};
-use crate::robot::Robot;
+use crate::robot::Backend;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RuntimeError {
@@ -40,7 +40,7 @@ pub struct Runtime {
 impl Runtime {
     /// Starts the control thread on `robot`, with `policy` (id, file) acting in recover if given.
     pub fn spawn(
-        robot: Box<dyn Robot>,
+        robot: Box<dyn Backend>,
         policy: Option<(String, PolicyFile)>,
         cfg: RuntimeConfig,
     ) -> Result<(Runtime, RuntimeHandle), RuntimeError> {
@@ -50,7 +50,7 @@ impl Runtime {
     /// As `spawn`; `on_start` runs first on the control thread (set its priority or CPU affinity there, or
     /// instrument it in tests).
     pub fn spawn_with_hook(
-        robot: Box<dyn Robot>,
+        robot: Box<dyn Backend>,
         policy: Option<(String, PolicyFile)>,
         cfg: RuntimeConfig,
         on_start: fn(),

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use agent::policy::synth::random_mlp;
 use agent::policy::{Activation, Controller, Layer, Mlp, PolicyFile, TrainingMeta};
-use agent::robot::{BackendError, Robot, RobotInfo, SimBackend, SimBackendConfig};
+use agent::robot::{Backend, BackendError, RobotInfo, SimBackend, SimBackendConfig};
 use agent::runtime::{Event, RuntimeHandle, Snapshot};
 use sim::{Disturbance, RobotState, NUM_JOINTS};
 
@@ -24,7 +24,7 @@ pub fn robot() -> Arc<sim::Robot> {
 }
 
 /// The shipped robot standing, stepped as fast as possible.
-pub fn sim_backend() -> Box<dyn Robot> {
+pub fn sim_backend() -> Box<dyn Backend> {
     Box::new(SimBackend::new(robot(), SimBackendConfig::default()).expect("valid config"))
 }
 
@@ -102,7 +102,7 @@ impl FakeHardware {
     }
 }
 
-impl Robot for FakeHardware {
+impl Backend for FakeHardware {
     fn info(&self) -> &RobotInfo {
         &self.info
     }

@@ -6,8 +6,7 @@ use std::sync::Arc;
 use agent::link::RobotLink;
 use agent::net_config::NetConfig;
 use agent::node::{Node, NodeConfig};
-use agent::policy::synth::random_mlp;
-use agent::policy::{Controller, PolicyFile, RobotSpec, TrainingMeta};
+use agent::policy::RobotSpec;
 use agent::protocol::RobotId;
 
 /// The shipped robot's sizes (12 joints, 45 observations).
@@ -21,17 +20,7 @@ pub fn spec() -> RobotSpec {
 
 /// A valid policy file for [`spec`]: a random network of `widths` (45 in, 12 out) from `seed`.
 pub fn policy_bytes(widths: &[usize], seed: u64) -> Vec<u8> {
-    let joints = (0..12).map(|i| format!("j{i}")).collect();
-    let actor = random_mlp("actor", widths, true, seed).expect("valid network");
-    PolicyFile::new(
-        "aidin8",
-        joints,
-        0.1,
-        Controller::single(actor),
-        TrainingMeta::default(),
-    )
-    .and_then(|p| p.to_bytes())
-    .expect("valid policy")
+    agent::policy::synth::policy_file_bytes(widths, seed).expect("valid policy")
 }
 
 /// A free loopback endpoint: `tcp/127.0.0.1:<port>`, or with another link `scheme` (`tls`).

@@ -7,7 +7,7 @@ use ratatui::widgets::{Block, Paragraph, Wrap};
 use ratatui::Frame;
 
 use super::style;
-use crate::messages::Reply;
+use crate::link::messages::Reply;
 use crate::panels::{DeployPanel, DeployStage};
 
 pub fn draw(frame: &mut Frame, area: Rect, p: &DeployPanel) {

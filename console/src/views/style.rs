@@ -3,7 +3,7 @@
 use ratatui::style::{Color, Modifier, Style};
 
 use crate::app::Tone;
-use crate::messages::Mode;
+use crate::link::messages::Mode;
 
 pub fn mode(mode: Option<Mode>) -> Style {
     let c = match mode {

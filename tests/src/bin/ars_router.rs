@@ -2,26 +2,24 @@
 //! built from the workspace's own zenoh (no second zenoh build, no plugins). Prints `ars-router: up <endpoints>` once it
 //! listens; runs until killed (tests kill it with SIGKILL or SIGTERM).
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
+use clap::Parser;
 
 use agent::net_config::NetConfig;
 
+#[derive(Parser)]
+#[command(
+    name = "ars-router",
+    about = "A Zenoh session in router mode for the cross-process tests"
+)]
+struct Args {
+    /// Endpoint to listen on, e.g. tcp/127.0.0.1:7447; repeat for several.
+    #[arg(long, value_name = "ENDPOINT", required = true)]
+    listen: Vec<String>,
+}
+
 fn main() -> Result<()> {
-    let mut listen = Vec::new();
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--listen" => listen.push(args.next().context("--listen needs an endpoint")?),
-            "-h" | "--help" => {
-                println!("usage: ars-router --listen ENDPOINT [--listen ENDPOINT …]");
-                return Ok(());
-            }
-            other => bail!("unknown argument {other:?} (usage: ars-router --listen ENDPOINT)"),
-        }
-    }
-    if listen.is_empty() {
-        bail!("need at least one --listen ENDPOINT, e.g. tcp/127.0.0.1:7447");
-    }
+    let Args { listen } = Args::parse();
     let net = NetConfig {
         mode: Some("router".into()),
         listen: listen.clone(),

@@ -17,57 +17,59 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
+use clap::builder::RangedU64ValueParser;
+use clap::Parser;
 use ratatui::backend::TestBackend;
 use ratatui::Terminal;
 
 use console::app::App;
-use console::keys::Action;
-use console::messages::Update;
+use console::keymap::Action;
+use console::link::messages::Update;
+use console::link::zenoh_link::{LinkOptions, ZenohLink};
 use console::policy_info::default_spec;
 use console::runtime::{self, RunOptions, RunStats};
-use console::zenoh_link::{LinkOptions, ZenohLink};
 use tests::agents::{AgentSpec, Fleet};
 use tests::cpu::own_cpu_s;
 use tests::router::Router;
 use tests::topology::Topology;
 
 const WITHIN: Duration = Duration::from_secs(120);
-/// The TUI's size: a large terminal, as bench_render draws.
+/// The TUI's size: a large terminal, as the render bench (`console/benches/render.rs`) draws.
 const WIDTH: u16 = 160;
 const HEIGHT: u16 = 50;
 
+#[derive(Parser)]
+#[command(
+    about = "The console over the network: fake-backend agents through a router into the real UI loop"
+)]
 struct Args {
+    /// Fake-backend agents, 1..=200.
+    #[arg(long, default_value_t = 50, value_parser = RangedU64ValueParser::<usize>::new().range(1..=200))]
     robots: usize,
+    /// Seconds per phase, in (0, 120].
+    #[arg(long, default_value_t = 10.0, value_parser = seconds)]
     seconds: f64,
+    /// Target frames per second, in [1, 120].
+    #[arg(long, default_value_t = 20.0, value_parser = fps)]
     fps: f64,
 }
 
-fn args() -> Result<Args> {
-    let mut a = Args {
-        robots: 50,
-        seconds: 10.0,
-        fps: 20.0,
-    };
-    let mut it = std::env::args().skip(1);
-    while let Some(flag) = it.next() {
-        let mut value = || it.next().with_context(|| format!("{flag} needs a value"));
-        match flag.as_str() {
-            "--robots" => a.robots = value()?.parse().context("--robots")?,
-            "--seconds" => a.seconds = value()?.parse().context("--seconds")?,
-            "--fps" => a.fps = value()?.parse().context("--fps")?,
-            other => bail!(
-                "unknown argument {other:?} (usage: bench_console [--robots N] [--seconds S] [--fps F])"
-            ),
-        }
+fn seconds(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|e| format!("{e}"))?;
+    if v > 0.0 && v <= 120.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be in (0, 120], got {v}"))
     }
-    if !((1..=200).contains(&a.robots)
-        && a.seconds > 0.0
-        && a.seconds <= 120.0
-        && (1.0..=120.0).contains(&a.fps))
-    {
-        bail!("--robots must be 1..=200, --seconds in (0, 120], --fps in [1, 120]");
+}
+
+fn fps(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|e| format!("{e}"))?;
+    if (1.0..=120.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("must be in [1, 120], got {v}"))
     }
-    Ok(a)
 }
 
 /// `VmRSS` / `VmHWM` of this process from /proc/self/status, in MiB.
@@ -216,7 +218,7 @@ async fn bench(a: &Args) -> Result<()> {
 }
 
 fn main() -> Result<()> {
-    let a = args()?;
+    let a = Args::parse();
     // The console binary's own runtime shape: two worker threads.
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)

@@ -17,6 +17,8 @@ mod anchors;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
+use clap::builder::RangedU64ValueParser;
+use clap::Parser;
 
 use agent::protocol::WireCommand;
 
@@ -31,31 +33,24 @@ use tests::topology::Topology;
 
 const WITHIN: Duration = Duration::from_secs(120);
 
+#[derive(Parser)]
+#[command(about = "The fleet's network figures, each beside an anchor measured in the same run")]
 struct Args {
+    /// N, the agents of the N-agents phase, 1..=200.
+    #[arg(long, default_value_t = 50, value_parser = RangedU64ValueParser::<usize>::new().range(1..=200))]
     many: usize,
+    /// Seconds the N-agents phase measures, in (0, 120].
+    #[arg(long, default_value_t = 10.0, value_parser = seconds)]
     seconds: f64,
 }
 
-fn args() -> Result<Args> {
-    let mut a = Args {
-        many: 50,
-        seconds: 10.0,
-    };
-    let mut it = std::env::args().skip(1);
-    while let Some(flag) = it.next() {
-        let mut value = || it.next().with_context(|| format!("{flag} needs a value"));
-        match flag.as_str() {
-            "--many" => a.many = value()?.parse().context("--many")?,
-            "--seconds" => a.seconds = value()?.parse().context("--seconds")?,
-            other => {
-                bail!("unknown argument {other:?} (usage: bench_fleet [--many N] [--seconds S])")
-            }
-        }
+fn seconds(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|e| format!("{e}"))?;
+    if v > 0.0 && v <= 120.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be in (0, 120], got {v}"))
     }
-    if !((1..=200).contains(&a.many) && a.seconds > 0.0 && a.seconds <= 120.0) {
-        bail!("--many must be 1..=200 and --seconds in (0, 120]");
-    }
-    Ok(a)
 }
 
 fn line(label: &str, s: &Summary) -> String {
@@ -296,7 +291,7 @@ async fn many(router: &Router, n: usize, secs: f64) -> Result<()> {
 }
 
 fn main() -> Result<()> {
-    let a = args()?;
+    let a = Args::parse();
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
