@@ -208,7 +208,7 @@ impl DemoFleet {
         )
         .map_err(|reason| DemoError::Backend {
             robot: id.into(),
-            reason,
+            reason: reason.0,
         })?;
         let cfg = RuntimeConfig {
             auto_recover: opts.auto_recover,

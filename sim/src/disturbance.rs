@@ -1,5 +1,6 @@
 //! What an operator or a test can do to a simulated robot: kick it, push it, flip it, drop it.
 
+use crate::error::InvalidConfig;
 use crate::robot::NUM_JOINTS;
 use crate::world::World;
 use crate::{Pose, Rotation, Vector};
@@ -44,7 +45,7 @@ pub const MAX_POINT: f32 = 1.0;
 
 impl Disturbance {
     /// Checks the arguments; the message names the bad one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidConfig> {
         let finite = |v: &[f32]| v.iter().all(|x| x.is_finite());
         let norm = |v: &[f32; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
         let point_ok = |p: &[f32; 3]| finite(p) && norm(p) <= MAX_POINT;
@@ -56,17 +57,19 @@ impl Disturbance {
                 duration,
             } => {
                 if !finite(force) || norm(force) > MAX_FORCE {
-                    return Err(format!(
+                    return Err(InvalidConfig(format!(
                         "kick force must be finite and at most {MAX_FORCE} N"
-                    ));
+                    )));
                 }
                 if !point_ok(point) {
-                    return Err(format!(
+                    return Err(InvalidConfig(format!(
                         "kick point must be within {MAX_POINT} m of the base"
-                    ));
+                    )));
                 }
                 if !duration_ok(*duration) {
-                    return Err(format!("kick duration must be in (0, {MAX_DURATION}] s"));
+                    return Err(InvalidConfig(format!(
+                        "kick duration must be in (0, {MAX_DURATION}] s"
+                    )));
                 }
             }
             Disturbance::Impulse {
@@ -75,40 +78,48 @@ impl Disturbance {
                 duration,
             } => {
                 if !finite(impulse) || norm(impulse) > MAX_IMPULSE {
-                    return Err(format!(
+                    return Err(InvalidConfig(format!(
                         "impulse must be finite and at most {MAX_IMPULSE} N·s"
-                    ));
+                    )));
                 }
                 if !point_ok(point) {
-                    return Err(format!(
+                    return Err(InvalidConfig(format!(
                         "impulse point must be within {MAX_POINT} m of the base"
-                    ));
+                    )));
                 }
                 if !duration_ok(*duration) {
-                    return Err(format!("impulse duration must be in (0, {MAX_DURATION}] s"));
+                    return Err(InvalidConfig(format!(
+                        "impulse duration must be in (0, {MAX_DURATION}] s"
+                    )));
                 }
             }
             Disturbance::Push { delta_v } => {
                 if !finite(delta_v) || norm(delta_v) > MAX_DELTA_V {
-                    return Err(format!(
+                    return Err(InvalidConfig(format!(
                         "push delta_v must be finite and at most {MAX_DELTA_V} m/s"
-                    ));
+                    )));
                 }
             }
             Disturbance::Flip { height } => {
                 if !(height.is_finite() && (0.0..=MAX_HEIGHT).contains(height)) {
-                    return Err(format!("flip height must be in [0, {MAX_HEIGHT}] m"));
+                    return Err(InvalidConfig(format!(
+                        "flip height must be in [0, {MAX_HEIGHT}] m"
+                    )));
                 }
             }
             Disturbance::Drop { height, rpy, q } => {
                 if !(height.is_finite() && (0.0..=MAX_HEIGHT).contains(height)) {
-                    return Err(format!("drop height must be in [0, {MAX_HEIGHT}] m"));
+                    return Err(InvalidConfig(format!(
+                        "drop height must be in [0, {MAX_HEIGHT}] m"
+                    )));
                 }
                 if !finite(rpy) {
-                    return Err("drop rpy must be finite".into());
+                    return Err(InvalidConfig("drop rpy must be finite".to_string()));
                 }
                 if q.as_ref().is_some_and(|q| !finite(q)) {
-                    return Err("drop joint angles must be finite".into());
+                    return Err(InvalidConfig(
+                        "drop joint angles must be finite".to_string(),
+                    ));
                 }
             }
         }

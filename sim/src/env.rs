@@ -2,6 +2,7 @@
 //! pushes, decimation (policy at 100 Hz over a 400 Hz world), observation noise and the action mapping.
 
 use crate::action::{clip_action, joint_targets, ACTION_DIM};
+use crate::error::InvalidConfig;
 use crate::init_state::{InitConfig, InitKind};
 use crate::observation::{build_observation, ObsNoise, OBS_DIM};
 use crate::randomization::Randomization;
@@ -47,26 +48,26 @@ impl Default for EnvConfig {
 }
 
 impl EnvConfig {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidConfig> {
         self.physics.validate()?;
         self.terrain.validate()?;
         self.init.validate()?;
         self.randomization.validate()?;
         self.noise.validate()?;
         if !(1..=100).contains(&self.decimation) {
-            return Err(format!(
+            return Err(InvalidConfig(format!(
                 "env.decimation must be in 1..=100, got {}",
                 self.decimation
-            ));
+            )));
         }
         if !(self.episode_length.is_finite()
             && self.episode_length > 0.0
             && self.episode_length <= 3600.0)
         {
-            return Err(format!(
+            return Err(InvalidConfig(format!(
                 "env.episode_length must be in (0, 3600] s, got {}",
                 self.episode_length
-            ));
+            )));
         }
         Ok(())
     }

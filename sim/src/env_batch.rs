@@ -5,7 +5,7 @@
 
 use crate::action::ACTION_DIM;
 use crate::env::{Env, EnvConfig};
-use crate::error::{Result, SimError};
+use crate::error::{InvalidConfig, Result, SimError};
 use crate::observation::OBS_DIM;
 use crate::robot::Robot;
 use rayon::prelude::*;
@@ -74,16 +74,20 @@ impl EnvBatch {
         seed: u64,
         threads: usize,
     ) -> Result<Self> {
-        config.validate().map_err(SimError::Config)?;
+        config.validate()?;
         if n == 0 {
-            return Err(SimError::Config(
+            return Err(SimError::Config(InvalidConfig(
                 "the number of environments must be at least 1".into(),
-            ));
+            )));
         }
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
-            .map_err(|e| SimError::Config(format!("cannot start {threads} threads: {e}")))?;
+            .map_err(|e| {
+                SimError::Config(InvalidConfig(format!(
+                    "cannot start {threads} threads: {e}"
+                )))
+            })?;
         let config = Arc::new(config);
         let envs = pool.install(|| {
             (0..n)

@@ -16,7 +16,12 @@ pub enum SimError {
     #[error("robot description {name}: {message}")]
     Robot { name: String, message: String },
     #[error("invalid sim configuration: {0}")]
-    Config(String),
+    Config(#[from] InvalidConfig),
 }
+
+/// A configuration value outside its range: the message names the field and the value it got.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct InvalidConfig(pub String);
 
 pub type Result<T> = std::result::Result<T, SimError>;

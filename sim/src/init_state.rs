@@ -3,6 +3,7 @@
 //! (not in the paper) is a curriculum for self-righting: uniform drops land on the back too rarely to learn the
 //! roll off it quickly.
 
+use crate::error::InvalidConfig;
 use crate::robot::{Robot, NUM_JOINTS};
 use crate::{Pose, Rotation, Vector};
 use rand::Rng;
@@ -58,7 +59,7 @@ pub enum InitKind {
 }
 
 impl InitConfig {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidConfig> {
         let p = [
             self.p_random_drop,
             self.p_upright_drop,
@@ -66,15 +67,15 @@ impl InitConfig {
             self.p_inverted_drop,
         ];
         if p.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || p.iter().sum::<f32>() <= 0.0 {
-            return Err(format!(
+            return Err(InvalidConfig(format!(
                 "init probabilities must be >= 0 and not all 0, got {p:?}"
-            ));
+            )));
         }
         let [lo, hi] = self.drop_height;
         if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi && hi <= 10.0) {
-            return Err(format!(
+            return Err(InvalidConfig(format!(
                 "init.drop_height must satisfy 0 < min <= max <= 10 standing heights, got {lo}..{hi}"
-            ));
+            )));
         }
         for (name, v) in [
             ("upright_max_tilt", self.upright_max_tilt),
@@ -83,7 +84,9 @@ impl InitConfig {
             ("standing_sigma_tilt", self.standing_sigma_tilt),
         ] {
             if !(v.is_finite() && (0.0..=std::f32::consts::PI).contains(&v)) {
-                return Err(format!("init.{name} must be in [0, π], got {v}"));
+                return Err(InvalidConfig(format!(
+                    "init.{name} must be in [0, π], got {v}"
+                )));
             }
         }
         Ok(())
@@ -321,6 +324,6 @@ mod tests {
         }
         .validate()
         .unwrap_err();
-        assert!(err.contains("inverted_max_tilt"), "{err}");
+        assert!(err.0.contains("inverted_max_tilt"), "{err}");
     }
 }

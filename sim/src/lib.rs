@@ -24,7 +24,7 @@ pub use action::{joint_targets, ACTION_DIM};
 pub use disturbance::Disturbance;
 pub use env::{Env, EnvConfig, StepOutcome};
 pub use env_batch::{Buffers, EnvBatch, StepBuffers};
-pub use error::{Result, SimError};
+pub use error::{InvalidConfig, Result, SimError};
 pub use init_state::{InitConfig, InitKind};
 pub use observation::{build_observation, ObsNoise, OBS_DIM};
 pub use randomization::Randomization;

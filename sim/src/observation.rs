@@ -1,6 +1,7 @@
 //! The policy's 45-dim observation (paper §2): base linear and angular velocity (body frame), projected gravity,
 //! joint positions, joint velocities and the previous action — written once, used by training and by the robot.
 
+use crate::error::InvalidConfig;
 use crate::robot::NUM_JOINTS;
 use crate::state::RobotState;
 use rand::Rng;
@@ -53,7 +54,7 @@ impl ObsNoise {
         }
     }
 
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidConfig> {
         let all = [
             self.joint_pos,
             self.joint_vel,
@@ -62,9 +63,9 @@ impl ObsNoise {
             self.gravity,
         ];
         if all.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-            return Err(format!(
+            return Err(InvalidConfig(format!(
                 "observation noise must be finite and >= 0, got {self:?}"
-            ));
+            )));
         }
         Ok(())
     }

@@ -3,6 +3,7 @@
 //! Torques are explicit (computed here, applied as generalised forces), so the applied torque is exactly
 //! `clip(kp·(q_des − q) − kd·q̇)` and readable every physics step; rapier's implicit motors would hide it.
 
+use crate::error::InvalidConfig;
 use crate::robot::{NUM_JOINTS, NUM_LEGS};
 use serde::{Deserialize, Serialize};
 
@@ -116,21 +117,21 @@ impl ActuatorConfig {
         urdf_effort: &[f32; NUM_JOINTS],
         urdf_velocity: &[f32; NUM_JOINTS],
         joint_names: &[String],
-    ) -> Result<Actuators, String> {
+    ) -> Result<Actuators, InvalidConfig> {
         let pick = |own: &Option<PerJoint>, urdf: &[f32; NUM_JOINTS], what: &str, attr: &str| {
             let v = own.as_ref().map_or(*urdf, |p| p.0);
             match v.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
                 None => Ok(v),
-                Some(j) if own.is_none() => Err(format!(
+                Some(j) if own.is_none() => Err(InvalidConfig(format!(
                     "joint {:?} has no usable <limit {attr}> in the URDF ({}): give actuators.{what} in the TOML",
                     joint_names.get(j).map_or("?", |s| s.as_str()),
                     v[j]
-                )),
-                Some(j) => Err(format!(
+                ))),
+                Some(j) => Err(InvalidConfig(format!(
                     "actuators.{what} of joint {:?} must be finite and > 0, got {}",
                     joint_names.get(j).map_or("?", |s| s.as_str()),
                     v[j]
-                )),
+                ))),
             }
         };
         let torque_limit = pick(&self.torque_limit, urdf_effort, "torque_limit", "effort")?;
@@ -159,11 +160,13 @@ impl ActuatorConfig {
 
 impl Actuators {
     /// Checks the ranges; returns a description of the first bad value.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidConfig> {
         let positive = [("kp", self.kp), ("hip_torque_limit", self.hip_torque_limit)];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("actuators.{name} must be finite and > 0, got {v}"));
+                return Err(InvalidConfig(format!(
+                    "actuators.{name} must be finite and > 0, got {v}"
+                )));
             }
         }
         for (name, v) in [
@@ -172,7 +175,9 @@ impl Actuators {
             ("damping", self.damping),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("actuators.{name} must be finite and >= 0, got {v}"));
+                return Err(InvalidConfig(format!(
+                    "actuators.{name} must be finite and >= 0, got {v}"
+                )));
             }
         }
         for (name, v) in [
@@ -180,17 +185,17 @@ impl Actuators {
             ("velocity_limit", &self.velocity_limit),
         ] {
             if let Some(j) = v.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
-                return Err(format!(
+                return Err(InvalidConfig(format!(
                     "actuators.{name}[{j}] must be finite and > 0, got {}",
                     v[j]
-                ));
+                )));
             }
         }
         if !(0.0..1.0).contains(&self.torque_speed_knee) {
-            return Err(format!(
+            return Err(InvalidConfig(format!(
                 "actuators.torque_speed_knee must be in [0, 1), got {}",
                 self.torque_speed_knee
-            ));
+            )));
         }
         if self
             .torque_map
@@ -199,7 +204,9 @@ impl Actuators {
             .flatten()
             .any(|v| !v.is_finite())
         {
-            return Err("actuators.torque_map has a non-finite entry".into());
+            return Err(InvalidConfig(
+                "actuators.torque_map has a non-finite entry".to_string(),
+            ));
         }
         Ok(())
     }
@@ -338,7 +345,7 @@ mod tests {
         assert_eq!(a.torque(3, 10.0, 0.0, 0.0), 20.0);
         velocity[5] = 0.0;
         let e = cfg.resolve(&effort, &velocity, &names).unwrap_err();
-        assert!(e.contains("\"j5\"") && e.contains("velocity"), "{e}");
+        assert!(e.0.contains("\"j5\"") && e.0.contains("velocity"), "{e}");
         let e = toml::from_str::<ActuatorConfig>(
             "kp = 20.0\nkd = 0.5\ntorque_speed_knee = 0.6\narmature = 0.0\ndamping = 0.0\n\
              torque_limit = [20.0, 55.0]\n",
@@ -373,9 +380,9 @@ mod tests {
     fn validation_names_the_bad_field() {
         let mut a = act();
         a.kp = -1.0;
-        assert!(a.validate().unwrap_err().contains("kp"));
+        assert!(a.validate().unwrap_err().0.contains("kp"));
         let mut a = act();
         a.torque_speed_knee = 1.5;
-        assert!(a.validate().unwrap_err().contains("torque_speed_knee"));
+        assert!(a.validate().unwrap_err().0.contains("torque_speed_knee"));
     }
 }

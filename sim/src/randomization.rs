@@ -4,6 +4,7 @@
 //! a fraction of the total mass, and its pushes are a speed in units of √(g·h) at the standing height h (the
 //! velocity scale of a body of that height: equal values give dynamically similar pushes).
 
+use crate::error::InvalidConfig;
 use crate::robot::Robot;
 use crate::world::BodyParams;
 use rand::Rng;
@@ -47,31 +48,31 @@ impl Randomization {
         }
     }
 
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidConfig> {
         let ordered = |r: [f32; 2]| r[0].is_finite() && r[1].is_finite() && r[0] <= r[1];
         if !ordered(self.base_mass_fraction) || self.base_mass_fraction[0] <= -0.5 {
-            return Err(format!(
+            return Err(InvalidConfig(format!(
                 "randomization.base_mass_fraction must be an ordered range above -0.5, got {:?}",
                 self.base_mass_fraction
-            ));
+            )));
         }
         if !ordered(self.friction) || self.friction[0] < 0.0 {
-            return Err(format!(
+            return Err(InvalidConfig(format!(
                 "randomization.friction must be an ordered range >= 0, got {:?}",
                 self.friction
-            ));
+            )));
         }
         if !(self.push_interval.is_finite() && self.push_interval >= 0.0) {
-            return Err(format!(
+            return Err(InvalidConfig(format!(
                 "randomization.push_interval must be >= 0, got {}",
                 self.push_interval
-            ));
+            )));
         }
         if !(self.push_max_froude.is_finite() && (0.0..=5.0).contains(&self.push_max_froude)) {
-            return Err(format!(
+            return Err(InvalidConfig(format!(
                 "randomization.push_max_froude must be in [0, 5], got {}",
                 self.push_max_froude
-            ));
+            )));
         }
         Ok(())
     }

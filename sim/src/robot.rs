@@ -242,7 +242,7 @@ impl Robot {
         let actuators = config
             .actuators
             .resolve(&effort, &velocity, &config.joints)
-            .map_err(bad)?;
+            .map_err(|e| bad(e.0))?;
         let mut feet = [(0, 0); NUM_LEGS];
         for (i, name) in config.feet.iter().enumerate() {
             let link = link_index(name, "feet")?;

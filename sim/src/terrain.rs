@@ -1,5 +1,6 @@
 //! The ground the robot falls on: a flat slab, or stairs of a given rise and tread placed from a seed.
 
+use crate::error::InvalidConfig;
 use rand::{Rng, SeedableRng};
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -30,15 +31,19 @@ pub enum TerrainConfig {
 }
 
 impl TerrainConfig {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidConfig> {
         match *self {
             TerrainConfig::Flat | TerrainConfig::Plane => Ok(()),
             TerrainConfig::Stairs { rise, tread } => {
                 if !(rise.is_finite() && (0.0..=0.5).contains(&rise)) {
-                    return Err(format!("stairs rise must be in [0, 0.5] m, got {rise}"));
+                    return Err(InvalidConfig(format!(
+                        "stairs rise must be in [0, 0.5] m, got {rise}"
+                    )));
                 }
                 if !(tread.is_finite() && (0.1..=5.0).contains(&tread)) {
-                    return Err(format!("stairs tread must be in [0.1, 5] m, got {tread}"));
+                    return Err(InvalidConfig(format!(
+                        "stairs tread must be in [0.1, 5] m, got {tread}"
+                    )));
                 }
                 Ok(())
             }

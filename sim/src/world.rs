@@ -1,6 +1,7 @@
 //! One robot in one rapier world: a reduced-coordinate multibody with a floating base, stepped at the physics rate
 //! with explicit, torque-limited PD torques.
 
+use crate::error::InvalidConfig;
 use crate::robot::{Robot, NUM_JOINTS, NUM_LEGS};
 use crate::state::RobotState;
 use crate::terrain::Terrain;
@@ -37,23 +38,25 @@ impl Default for PhysicsParams {
 }
 
 impl PhysicsParams {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidConfig> {
         if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 0.02) {
-            return Err(format!(
+            return Err(InvalidConfig(format!(
                 "physics.dt must be in (0, 0.02] s, got {}",
                 self.dt
-            ));
+            )));
         }
         if !(1..=50).contains(&self.solver_iterations) || !(1..=50).contains(&self.pgs_iterations) {
-            return Err("physics solver iterations must be in 1..=50".into());
+            return Err(InvalidConfig(
+                "physics solver iterations must be in 1..=50".to_string(),
+            ));
         }
         if !(self.prediction_distance.is_finite()
             && (0.0..=0.1).contains(&self.prediction_distance))
         {
-            return Err(format!(
+            return Err(InvalidConfig(format!(
                 "physics.prediction_distance must be in [0, 0.1] m, got {}",
                 self.prediction_distance
-            ));
+            )));
         }
         Ok(())
     }

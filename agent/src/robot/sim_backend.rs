@@ -57,7 +57,10 @@ pub struct SimBackend {
 }
 
 impl SimBackend {
-    pub fn new(robot: Arc<sim::Robot>, cfg: SimBackendConfig) -> Result<SimBackend, String> {
+    pub fn new(
+        robot: Arc<sim::Robot>,
+        cfg: SimBackendConfig,
+    ) -> Result<SimBackend, sim::InvalidConfig> {
         cfg.physics.validate()?;
         let info = RobotInfo::from_sim(&robot);
         let (pose, q) = cfg.start.unwrap_or_else(|| {

@@ -99,7 +99,7 @@ impl Command {
             Command::Estop => RtRequest::Mode(ModeRequest::Estop),
             Command::Rearm => RtRequest::Mode(ModeRequest::Rearm),
             Command::Disturb(d) => {
-                d.validate().map_err(Refusal::Invalid)?;
+                d.validate().map_err(|e| Refusal::Invalid(e.0))?;
                 RtRequest::Disturb(d.clone())
             }
         })

@@ -130,7 +130,7 @@ impl Preset {
         };
         let p: Preset = toml::from_str(text).map_err(|e| invalid(e.to_string()))?;
         p.ppo.validate().map_err(|e| invalid(e.to_string()))?;
-        p.env.validate().map_err(invalid)?;
+        p.env.validate().map_err(|e| invalid(e.0))?;
         if p.num_envs == 0 || p.num_envs > 1 << 16 {
             return Err(invalid(format!(
                 "num_envs must be in 1..=65536, got {}",
