@@ -77,6 +77,17 @@ fn main() -> Result<()> {
     }
 }
 
+/// A training iteration on a progress bar: throughput, reward and the share of episodes that ended up.
+fn progress_line(p: &trainer::ars::train::Progress) -> String {
+    let up = p
+        .up_rate
+        .map_or("-".into(), |u| format!("{:.0} %", 100.0 * u));
+    format!(
+        "{:.0} samples/s  reward/step {:.3}  up at episode end {up}",
+        p.samples_per_s, p.mean_reward
+    )
+}
+
 /// A flag that Ctrl-C raises: training stops at the end of its iteration and writes a checkpoint first.
 fn stop_on_ctrl_c() -> Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));

@@ -1,6 +1,6 @@
 //! `trainer pipeline`: the whole ARS recipe, one progress bar per stage; resumable stage by stage.
 
-use crate::stop_on_ctrl_c;
+use crate::{progress_line, stop_on_ctrl_c};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use sim::Robot;
@@ -110,13 +110,7 @@ impl trainer::ars::pipeline::Observer for StageBars {
     fn iteration(&mut self, p: &trainer::ars::train::Progress) {
         if let Some(bar) = &self.bar {
             bar.set_position(p.iteration);
-            let up = p
-                .up_rate
-                .map_or("-".into(), |u| format!("{:.0} %", 100.0 * u));
-            bar.set_message(format!(
-                "{:.0} samples/s  reward/step {:.3}  up {up}",
-                p.samples_per_s, p.mean_reward
-            ));
+            bar.set_message(progress_line(p));
         }
     }
 

@@ -1,6 +1,6 @@
 //! `trainer train`: one skill with PPO, with a progress bar; resumable, Ctrl-C writes a checkpoint and exits.
 
-use crate::stop_on_ctrl_c;
+use crate::{progress_line, stop_on_ctrl_c};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use sim::Robot;
@@ -35,27 +35,16 @@ pub struct TrainCmd {
 
 impl TrainCmd {
     pub fn run(self) -> Result<()> {
-        let Self {
-            task,
-            preset,
-            seed,
-            out,
-            resume,
-            iterations,
-            eval_episodes,
-            robot,
-        } = self;
-
         let stop = stop_on_ctrl_c()?;
         let args = TrainArgs {
-            task,
-            preset,
-            seed,
-            out,
-            resume,
-            iterations,
-            robot: Arc::new(Robot::load(&robot)?),
-            eval_episodes,
+            robot: Arc::new(Robot::load(&self.robot)?),
+            task: self.task,
+            preset: self.preset,
+            seed: self.seed,
+            out: self.out,
+            resume: self.resume,
+            iterations: self.iterations,
+            eval_episodes: self.eval_episodes,
         };
         let bar = ProgressBar::new(0);
         bar.set_style(
@@ -65,13 +54,7 @@ impl TrainCmd {
         let summary = train(&args, &stop, |p| {
             bar.set_length(p.total);
             bar.set_position(p.iteration);
-            let up = p
-                .up_rate
-                .map_or("-".into(), |u| format!("{:.0} %", 100.0 * u));
-            bar.set_message(format!(
-                "{:.0} samples/s  reward/step {:.3}  up at episode end {up}",
-                p.samples_per_s, p.mean_reward
-            ));
+            bar.set_message(progress_line(p));
         })?;
         bar.finish();
         if summary.stopped_early {
