@@ -125,10 +125,23 @@ pub struct EvalReport {
     /// `hold` seconds, whatever the height: the self-right skill's measure.
     #[serde(default)]
     pub feet_down_rate: f64,
+    /// Share of episodes that end on the side: tilted more than [`FEET_DOWN_TILT`] and less than
+    /// [`ON_BACK_TILT`] from upright.
+    #[serde(default)]
+    pub on_side_rate: f64,
+    /// Share of episodes that end on the back: tilted more than [`ON_BACK_TILT`].
+    #[serde(default)]
+    pub on_back_rate: f64,
+    /// Share of episodes that recovered and were down again at the end: the robot stood, then fell.
+    #[serde(default)]
+    pub fell_after_recovery_rate: f64,
 }
 
 /// The largest tilt of the base's up axis from vertical (rad) that counts as feet-down: 30°.
 pub const FEET_DOWN_TILT: f32 = std::f32::consts::FRAC_PI_6;
+
+/// The smallest tilt (rad) that counts as lying on the back: 150°.
+pub const ON_BACK_TILT: f32 = 5.0 * std::f32::consts::FRAC_PI_6;
 
 /// Running first and second moments, per joint.
 #[derive(Clone, Copy, Default)]
@@ -182,6 +195,8 @@ struct Episode {
     recovered_at: Option<f32>,
     ended_up: bool,
     ended_feet_down: bool,
+    /// The base's tilt from upright at the end (rad).
+    end_tilt: f32,
     hip_exceeded: u64,
     leg_steps: u64,
     action_rate: Moments,
@@ -262,6 +277,7 @@ fn run_episode<A: Act>(
         recovered_at,
         ended_up,
         ended_feet_down,
+        end_tilt: (-env.state().projected_gravity[2]).clamp(-1.0, 1.0).acos(),
         hip_exceeded,
         leg_steps,
         action_rate,
@@ -298,6 +314,9 @@ pub fn evaluate<A: Act>(controller: &A, robot: Arc<Robot>, cfg: &EvalConfig) -> 
         .filter_map(|e| e.recovered_at.map(f64::from))
         .collect();
     let successes = times.len();
+    let share = |f: &dyn Fn(&Episode) -> bool| {
+        episodes.iter().filter(|e| f(e)).count() as f64 / cfg.episodes.max(1) as f64
+    };
     let (ar, qdd) = episodes
         .iter()
         .fold((Moments::default(), Moments::default()), |(a, q), e| {
@@ -312,12 +331,13 @@ pub fn evaluate<A: Act>(controller: &A, robot: Arc<Robot>, cfg: &EvalConfig) -> 
         sigma_joint_acceleration: qdd.overall(),
         sigma_action_rate_per_joint: ar.per_joint(),
         sigma_joint_acceleration_per_joint: qdd.per_joint(),
-        end_up_rate: episodes.iter().filter(|e| e.ended_up).count() as f64
-            / cfg.episodes.max(1) as f64,
+        end_up_rate: share(&|e| e.ended_up),
         hip_limit_exceeded: episodes.iter().map(|e| e.hip_exceeded).sum::<u64>() as f64
             / episodes.iter().map(|e| e.leg_steps).sum::<u64>().max(1) as f64,
-        feet_down_rate: episodes.iter().filter(|e| e.ended_feet_down).count() as f64
-            / cfg.episodes.max(1) as f64,
+        feet_down_rate: share(&|e| e.ended_feet_down),
+        on_side_rate: share(&|e| (FEET_DOWN_TILT..ON_BACK_TILT).contains(&e.end_tilt)),
+        on_back_rate: share(&|e| e.end_tilt >= ON_BACK_TILT),
+        fell_after_recovery_rate: share(&|e| e.recovered_at.is_some() && !e.ended_up),
     }
 }
 
@@ -332,6 +352,8 @@ impl EvalReport {
              time to recover (s)  mean {:.2}  p50 {:.2}  p90 {:.2}\n\
              up at the end        {:.1} %\n\
              feet-down at the end {:.1} %\n\
+             on side / back at the end {:.1} / {:.1} %\n\
+             stood, then fell     {:.1} %\n\
              σ action rate        {:.4}\n\
              σ joint accel        {:.2} rad/s²\n\
              hip limit exceeded   {:.2} % of leg-steps\n",
@@ -348,6 +370,9 @@ impl EvalReport {
             t.p90,
             100.0 * self.end_up_rate,
             100.0 * self.feet_down_rate,
+            100.0 * self.on_side_rate,
+            100.0 * self.on_back_rate,
+            100.0 * self.fell_after_recovery_rate,
             self.sigma_action_rate,
             self.sigma_joint_acceleration,
             100.0 * self.hip_limit_exceeded
@@ -377,6 +402,8 @@ mod tests {
         assert_eq!(good.successes, 6, "{}", good.table());
         assert_eq!(good.end_up_rate, 1.0);
         assert_eq!(good.feet_down_rate, 1.0);
+        assert_eq!(good.on_side_rate + good.on_back_rate, 0.0);
+        assert_eq!(good.fell_after_recovery_rate, 0.0);
         assert!(good.time_to_recover_s.p90 < 0.1);
         // A hard sideways kick knocks the stiff posture tracker over: it ends down.
         let kicked = evaluate(
@@ -392,6 +419,13 @@ mod tests {
         assert!(
             kicked.feet_down_rate < 0.5,
             "it cannot right itself: {}",
+            kicked.table()
+        );
+        // It stood before the kick, and the episodes it does not get up from end lying down.
+        assert!(kicked.fell_after_recovery_rate > 0.5, "{}", kicked.table());
+        assert!(
+            kicked.on_side_rate + kicked.on_back_rate >= 1.0 - kicked.feet_down_rate - 1e-9,
+            "{}",
             kicked.table()
         );
         let drops = EvalConfig {
