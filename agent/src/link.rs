@@ -41,6 +41,7 @@ impl Refusal {
 
 /// Control-loop timing since start.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct LoopStats {
     pub period_p50_us: f32,
     pub period_p99_us: f32,
@@ -50,12 +51,14 @@ pub struct LoopStats {
 
 /// One copy of the robot's state as the control loop last published it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Snapshot {
     /// Seconds since the runtime started (simulated clock in sim).
     pub time: f64,
     pub tick: u64,
     pub mode: Mode,
     /// Which of the two policy slots is active (the other holds the rollback policy).
+    #[cfg_attr(feature = "schema", schemars(range(max = 1)))]
     pub policy_slot: u8,
     /// Base position (m, world frame).
     pub base_pos: [f32; 3],
@@ -102,6 +105,7 @@ pub struct Event {
 
 /// What happened. The runtime emits the first group; the node adds lease, deploy and recorder events.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum EventKind {
     ModeChanged {

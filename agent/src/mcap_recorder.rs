@@ -104,9 +104,30 @@ pub struct Recorder {
     thread: Option<JoinHandle<()>>,
 }
 
+/// Why recording stopped. Its message is the reason `on_stop` gets and `stopped` returns, so it spells out the
+/// whole cause chain itself and no variant has a `source` that a chained report would print twice.
+#[derive(Debug, thiserror::Error)]
+enum RecorderError {
+    #[error("no open log file")]
+    NoFile,
+    #[error("opening {}: {error}", path.display())]
+    Open { path: PathBuf, error: io::Error },
+    #[error("starting {}: {}", path.display(), causes(error))]
+    Start {
+        path: PathBuf,
+        error: mcap::McapError,
+    },
+    #[error("writing log record: {}", causes(.0))]
+    Write(mcap::McapError),
+    #[error("flushing log file: {}", causes(.0))]
+    Flush(mcap::McapError),
+    #[error("finishing log file: {}", causes(.0))]
+    Finish(mcap::McapError),
+}
+
 /// An error with its causes (mcap wraps I/O errors, e.g. "no space left on device", in its own).
-fn chain(context: &str, e: &dyn std::error::Error) -> String {
-    let mut text = format!("{context}: {e}");
+fn causes(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
     let mut cause = e.source();
     while let Some(c) = cause {
         text.push_str(&format!(": {c}"));
@@ -155,7 +176,8 @@ impl Recorder {
                     status: st.clone(),
                     file: None,
                 };
-                if let Err(reason) = w.run(rx) {
+                if let Err(e) = w.run(rx) {
+                    let reason = e.to_string();
                     *st.stopped.lock().unwrap_or_else(|e| e.into_inner()) = Some(reason.clone());
                     *st.active.lock().unwrap_or_else(|e| e.into_inner()) = None;
                     on_stop(reason);
@@ -272,7 +294,7 @@ struct Worker {
 }
 
 impl Worker {
-    fn run(&mut self, rx: mpsc::Receiver<Rec>) -> Result<(), String> {
+    fn run(&mut self, rx: mpsc::Receiver<Rec>) -> Result<(), RecorderError> {
         self.rotate()?;
         loop {
             let wait = self
@@ -292,16 +314,14 @@ impl Worker {
             self.maintain()?;
         }
         if let Some(mut f) = self.file.take() {
-            f.writer
-                .finish()
-                .map_err(|e| chain("finishing log file", &e))?;
+            f.writer.finish().map_err(RecorderError::Finish)?;
         }
         *self.status.active.lock().unwrap_or_else(|e| e.into_inner()) = None;
         Ok(())
     }
 
-    fn write(&mut self, rec: &Rec) -> Result<(), String> {
-        let f = self.file.as_mut().ok_or("no open log file")?;
+    fn write(&mut self, rec: &Rec) -> Result<(), RecorderError> {
+        let f = self.file.as_mut().ok_or(RecorderError::NoFile)?;
         let idx = TOPICS.iter().position(|t| t.0 == rec.topic).unwrap_or(0);
         let header = mcap::records::MessageHeader {
             channel_id: f.channels[idx],
@@ -311,21 +331,19 @@ impl Worker {
         };
         f.writer
             .write_to_known_channel(&header, &rec.json)
-            .map_err(|e| chain("writing log record", &e))?;
+            .map_err(RecorderError::Write)?;
         f.dirty = true;
         Ok(())
     }
 
     /// Flushes the chunk when due, rotates when the file is too big or too old.
-    fn maintain(&mut self) -> Result<(), String> {
+    fn maintain(&mut self) -> Result<(), RecorderError> {
         let Some(f) = self.file.as_mut() else {
             return Ok(());
         };
         if f.last_flush.elapsed() >= self.config.flush_every {
             if f.dirty {
-                f.writer
-                    .flush()
-                    .map_err(|e| chain("flushing log file", &e))?;
+                f.writer.flush().map_err(RecorderError::Flush)?;
                 f.dirty = false;
             }
             f.last_flush = Instant::now();
@@ -338,11 +356,9 @@ impl Worker {
         Ok(())
     }
 
-    fn rotate(&mut self) -> Result<(), String> {
+    fn rotate(&mut self) -> Result<(), RecorderError> {
         if let Some(mut old) = self.file.take() {
-            old.writer
-                .finish()
-                .map_err(|e| chain("finishing log file", &e))?;
+            old.writer.finish().map_err(RecorderError::Finish)?;
         }
         let stamp = now_ns() / 1_000_000;
         let mut name = format!("{}-{stamp}.mcap", self.config.prefix);
@@ -352,14 +368,20 @@ impl Worker {
             n += 1;
         }
         let path = self.config.dir.join(&name);
-        let sink = (self.opener)(&path).map_err(|e| format!("opening {}: {e}", path.display()))?;
+        let sink = (self.opener)(&path).map_err(|error| RecorderError::Open {
+            path: path.clone(),
+            error,
+        })?;
         let len = Arc::new(AtomicU64::new(0));
         let counting = Counting {
             inner: sink,
             pos: 0,
             len: len.clone(),
         };
-        let fail = |e: mcap::McapError| chain(&format!("starting {}", path.display()), &e);
+        let fail = |error| RecorderError::Start {
+            path: path.clone(),
+            error,
+        };
         let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .profile("")
@@ -387,5 +409,42 @@ impl Worker {
             dirty: false,
         });
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_that_cannot_be_opened_stops_recording_naming_it() {
+        let (tx, rx) = mpsc::channel();
+        let rec = Recorder::start_with(
+            RecorderConfig::new("not-created", "r9"),
+            Box::new(|_: &Path| Err(io::Error::other("read-only file system"))),
+            Box::new(move |reason| {
+                let _ = tx.send(reason);
+            }),
+        );
+        let reason = rx
+            .recv_timeout(Duration::from_secs(10))
+            .expect("recording stopped");
+        assert!(
+            reason.starts_with("opening not-created/r9-")
+                && reason.ends_with(".mcap: read-only file system"),
+            "{reason}"
+        );
+        assert_eq!(rec.stopped(), Some(reason));
+        assert_eq!(rec.active_file(), None);
+    }
+
+    #[test]
+    fn mcap_errors_carry_their_causes() {
+        let io = io::Error::new(io::ErrorKind::StorageFull, "no space left on device");
+        let e = RecorderError::Flush(mcap::McapError::Io(io)).to_string();
+        assert!(
+            e.starts_with("flushing log file: ") && e.contains("no space left on device"),
+            "{e}"
+        );
     }
 }

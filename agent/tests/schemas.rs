@@ -1,124 +1,102 @@
-//! The JSON Schemas in agent/schema/ describe what the Rust types actually put on the wire: every message variant,
-//! serialised by serde, validates against its schema (with a small validator for the keywords the schemas use), and
-//! wrong messages do not.
+//! The JSON Schemas in agent/schema/ are derived from the Rust types (`agent::protocol::schema`) and describe what
+//! the types actually put on the wire: the committed files are exactly the derived schemas, every message variant,
+//! serialised by serde, validates against its schema (the jsonschema crate), and wrong messages do not.
+//!
+//! `UPDATE_SCHEMAS=1 cargo test -p agent --test schemas` rewrites the committed files from the types.
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
 
 use serde::Serialize;
 use serde_json::{json, Value};
 
 use agent::link::{EventKind, Mode, Snapshot};
+use agent::protocol::schema;
 use agent::protocol::*;
 
-fn schema(name: &str) -> Value {
-    let path = format!("{}/schema/{name}.json", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).expect("schema file");
-    serde_json::from_str(&text).expect("schema is JSON")
+fn schema_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("schema")
 }
 
-/// Errors of `v` against schema `s` (keywords: type, const, enum, required, properties, items, minItems, maxItems,
-/// oneOf, minimum, maximum).
-fn check(s: &Value, v: &Value, at: &str, errs: &mut Vec<String>) {
-    if let Some(t) = s.get("type").and_then(Value::as_str) {
-        let ok = match t {
-            "object" => v.is_object(),
-            "array" => v.is_array(),
-            "string" => v.is_string(),
-            "integer" => v.is_i64() || v.is_u64(),
-            "number" => v.is_number(),
-            "boolean" => v.is_boolean(),
-            "null" => v.is_null(),
-            _ => false,
-        };
-        if !ok {
-            errs.push(format!("{at}: {v} is not {t}"));
-            return;
+#[test]
+fn committed_schemas_are_the_derived_ones() {
+    let update = std::env::var("UPDATE_SCHEMAS").is_ok_and(|v| v == "1");
+    let derived = schema::all();
+    let mut stale = Vec::new();
+    for (name, s) in &derived {
+        let path = schema_dir().join(format!("{name}.json"));
+        let text = schema::file_text(s);
+        if update {
+            std::fs::write(&path, &text).expect("write schema file");
+        } else if std::fs::read_to_string(&path).ok().as_deref() != Some(text.as_str()) {
+            stale.push(format!("{name}.json"));
         }
     }
-    if let Some(c) = s.get("const") {
-        if c != v && !(c.is_number() && v.as_f64() == c.as_f64()) {
-            errs.push(format!("{at}: {v} != {c}"));
+    // A file no type derives any more would go on describing a message that no longer exists.
+    let names: BTreeSet<String> = derived.iter().map(|(n, _)| format!("{n}.json")).collect();
+    for entry in std::fs::read_dir(schema_dir()).expect("schema directory") {
+        let file = entry.expect("directory entry").file_name();
+        let file = file.to_string_lossy();
+        if file.ends_with(".json") && !names.contains(file.as_ref()) {
+            stale.push(format!("{file} (derived from no type)"));
         }
     }
-    if let Some(e) = s.get("enum").and_then(Value::as_array) {
-        if !e.contains(v) {
-            errs.push(format!("{at}: {v} not in {e:?}"));
-        }
-    }
-    if let (Some(min), Some(x)) = (s.get("minimum").and_then(Value::as_f64), v.as_f64()) {
-        if x < min {
-            errs.push(format!("{at}: {x} < {min}"));
-        }
-    }
-    if let (Some(max), Some(x)) = (s.get("maximum").and_then(Value::as_f64), v.as_f64()) {
-        if x > max {
-            errs.push(format!("{at}: {x} > {max}"));
-        }
-    }
-    if let Some(obj) = v.as_object() {
-        for r in s
-            .get("required")
-            .and_then(Value::as_array)
-            .into_iter()
-            .flatten()
-        {
-            if !obj.contains_key(r.as_str().unwrap_or("")) {
-                errs.push(format!("{at}: missing {r}"));
-            }
-        }
-        if let Some(props) = s.get("properties").and_then(Value::as_object) {
-            for (k, sub) in props {
-                if let Some(x) = obj.get(k) {
-                    check(sub, x, &format!("{at}.{k}"), errs);
-                }
-            }
-            for k in obj.keys() {
-                if !props.contains_key(k) {
-                    errs.push(format!("{at}: undocumented field {k}"));
-                }
-            }
-        }
-    }
-    if let Some(arr) = v.as_array() {
-        let n = arr.len() as u64;
-        if s.get("minItems")
-            .and_then(Value::as_u64)
-            .is_some_and(|m| n < m)
-            || s.get("maxItems")
-                .and_then(Value::as_u64)
-                .is_some_and(|m| n > m)
-        {
-            errs.push(format!("{at}: {n} items"));
-        }
-        if let Some(items) = s.get("items") {
-            for (i, x) in arr.iter().enumerate() {
-                check(items, x, &format!("{at}[{i}]"), errs);
-            }
-        }
-    }
-    if let Some(alts) = s.get("oneOf").and_then(Value::as_array) {
-        let matching = alts
-            .iter()
-            .filter(|a| {
-                let mut e = Vec::new();
-                check(a, v, at, &mut e);
-                e.is_empty()
-            })
-            .count();
-        if matching != 1 {
-            errs.push(format!("{at}: {v} matches {matching} of oneOf"));
-        }
-    }
+    assert!(
+        stale.is_empty(),
+        "agent/schema/ differs from the schemas derived from the Rust types: {stale:?}; regenerate with \
+         `UPDATE_SCHEMAS=1 cargo test -p agent --test schemas` (and delete files derived from no type)"
+    );
 }
 
+/// The derived schema `name`, with every object closed (`"additionalProperties": false` where the schema leaves it
+/// open), so that a field serde writes but the schema does not list is an error too.
+fn strict_schema(name: &str) -> Value {
+    fn close(v: &mut Value) {
+        match v {
+            Value::Object(obj) => {
+                if obj.contains_key("properties")
+                    && !obj.contains_key("additionalProperties")
+                    && !obj.contains_key("unevaluatedProperties")
+                {
+                    obj.insert("additionalProperties".into(), false.into());
+                }
+                obj.values_mut().for_each(close);
+            }
+            Value::Array(items) => items.iter_mut().for_each(close),
+            _ => {}
+        }
+    }
+    let (_, s) = schema::all()
+        .into_iter()
+        .find(|(n, _)| *n == name)
+        .expect("a derived schema of that name");
+    let mut v = s.to_value();
+    close(&mut v);
+    v
+}
+
+/// Errors of `msg` against schema `name`, as `instance path: message`.
 fn errors<T: Serialize>(name: &str, msg: &T) -> Vec<String> {
     let v = serde_json::to_value(msg).expect("serialises");
-    let mut errs = Vec::new();
-    check(&schema(name), &v, name, &mut errs);
-    errs
+    let validator = jsonschema::validator_for(&strict_schema(name)).expect("a valid schema");
+    validator
+        .iter_errors(&v)
+        .map(|e| format!("{}: {e}", e.instance_path()))
+        .collect()
+}
+
+/// The instance paths (JSON pointers) at which `msg` fails schema `name`.
+fn error_paths(name: &str, msg: &Value) -> BTreeSet<String> {
+    let validator = jsonschema::validator_for(&strict_schema(name)).expect("a valid schema");
+    validator
+        .iter_errors(msg)
+        .map(|e| e.instance_path().to_string())
+        .collect()
 }
 
 fn assert_valid<T: Serialize>(name: &str, msg: &T) {
     let errs = errors(name, msg);
-    assert!(errs.is_empty(), "{errs:#?}");
+    assert!(errs.is_empty(), "{name}: {errs:#?}");
 }
 
 fn auth() -> Auth {
@@ -389,6 +367,8 @@ fn every_message_validates_against_its_schema() {
 
 #[test]
 fn wrong_messages_fail_their_schema() {
+    let paths =
+        |name: &str, msg: &Value| -> Vec<String> { error_paths(name, msg).into_iter().collect() };
     let mut state = serde_json::to_value(StateMsg {
         v: 1,
         robot: "r1".into(),
@@ -398,20 +378,50 @@ fn wrong_messages_fail_their_schema() {
         net: NetCounters::default(),
     })
     .expect("serialises");
+    assert!(paths("state", &state).is_empty());
     state["state"]["mode"] = json!("flying");
     state["state"]["q"] = json!([0.0, 1.0]);
+    state["state"]["policy_slot"] = json!(2);
+    state["net"]["extra"] = json!(0);
     assert_eq!(
-        errors("state", &state).len(),
-        2,
-        "{:?}",
-        errors("state", &state)
+        paths("state", &state),
+        ["/net", "/state/mode", "/state/policy_slot", "/state/q"]
     );
     let cmd =
         json!({"v": 2, "seq": 1, "expires_at_ms": 1, "operator": "a", "command": {"kind": "fly"}});
+    assert_eq!(paths("command_request", &cmd), ["/command", "/v"]);
+    let lease = |command: Value| json!({"v": 1, "seq": 1, "expires_at_ms": 1, "operator": "a", "command": command});
+    // Out of range, an unknown field of a closed (deny_unknown_fields) command, a disturbance outside its limits.
+    for command in [
+        json!({"kind": "lease_acquire", "ttl_ms": 100}),
+        json!({"kind": "lease_renew", "ttl_ms": 1000, "extra": 1}),
+        json!({"kind": "disturb", "disturbance": {"kind": "flip", "height": 9.0}}),
+        json!({"kind": "disturb", "disturbance": {"kind": "push", "delta_v": [1.0, 0.0]}}),
+    ] {
+        assert_eq!(
+            paths("command_request", &lease(command.clone())),
+            ["/command"],
+            "{command}"
+        );
+    }
     assert_eq!(
-        errors("command_request", &cmd).len(),
-        2,
-        "{:?}",
-        errors("command_request", &cmd)
+        paths(
+            "command_request",
+            &json!({"v": 1, "seq": 1, "expires_at_ms": 1, "operator": "",
+                                         "command": {"kind": "estop"}})
+        ),
+        ["/operator"]
+    );
+    let begin = json!({"v": 1, "seq": 1, "expires_at_ms": 1, "operator": "a",
+                       "op": {"kind": "begin", "policy_id": "p", "size": 1, "sha256": "ABC"}});
+    assert_eq!(paths("policy_request", &begin), ["/op"]);
+    let fetch = json!({"v": 1, "op": {"kind": "fetch", "name": "a", "offset": 0, "len": MAX_CHUNK_BYTES + 1}});
+    assert_eq!(paths("log_request", &fetch), ["/op"]);
+    assert_eq!(
+        paths(
+            "error_reply",
+            &json!({"v": 1, "code": "teapot", "message": "m"})
+        ),
+        ["/code"]
     );
 }

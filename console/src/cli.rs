@@ -37,13 +37,12 @@ pub struct Cli {
 }
 
 impl Cli {
-    /// What policies must fit: the `--robot` description's name and sizes, else the shipped aidin8's.
-    pub fn robot_spec(&self) -> Result<agent::policy::RobotSpec, String> {
+    /// What policies must fit: the `--robot` description's name and sizes, else the shipped aidin8's. The error
+    /// names the file and what is wrong with it.
+    pub fn robot_spec(&self) -> Result<agent::policy::RobotSpec, sim::SimError> {
         match &self.robot {
             None => Ok(crate::policy_info::default_spec()),
-            Some(path) => sim::Robot::load(path)
-                .map(|r| crate::policy_info::spec_of(&r))
-                .map_err(|e| e.to_string()),
+            Some(path) => sim::Robot::load(path).map(|r| crate::policy_info::spec_of(&r)),
         }
     }
 
@@ -330,6 +329,17 @@ mod tests {
             Ok(_) => Exit::Ok,
             Err((e, _)) => e,
         }
+    }
+
+    #[test]
+    fn a_robot_file_that_does_not_load_is_named() {
+        let argv = ["console", "--robot", "no-such-robot.toml", "fleet"];
+        let cli = parse(argv).map_err(|(_, msg)| msg).unwrap();
+        let e = cli.robot_spec().unwrap_err();
+        assert!(matches!(e, sim::SimError::Io { .. }), "{e}");
+        assert!(e.to_string().contains("no-such-robot.toml"), "{e}");
+        let cli = parse(["console", "fleet"]).map_err(|(_, msg)| msg).unwrap();
+        assert_eq!(cli.robot_spec().unwrap().name, "aidin8");
     }
 
     #[test]

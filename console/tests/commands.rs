@@ -16,7 +16,7 @@ async fn run(args: &[&str]) -> (Exit, String, String) {
     };
     let spec = match cli.robot_spec() {
         Ok(s) => s,
-        Err(msg) => return (Exit::BadData, String::new(), msg),
+        Err(e) => return (Exit::BadData, String::new(), e.to_string()),
     };
     let link = Arc::new(FixtureLink::new(5, 100.0).with_delay(Duration::from_millis(1)));
     let (mut out, mut err) = (Vec::new(), Vec::new());

@@ -11,8 +11,11 @@ pub enum SimError {
     },
     #[error("invalid robot TOML {path}: {message}")]
     Toml { path: PathBuf, message: String },
-    #[error("invalid URDF {path}: {message}")]
-    Urdf { path: PathBuf, message: String },
+    #[error("invalid URDF {path}: {source}")]
+    Urdf {
+        path: PathBuf,
+        source: crate::urdf::UrdfError,
+    },
     #[error("robot description {name}: {message}")]
     Robot { name: String, message: String },
     #[error("invalid sim configuration: {0}")]

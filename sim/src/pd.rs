@@ -21,8 +21,8 @@ enum RawPerJoint {
 }
 
 impl TryFrom<RawPerJoint> for PerJoint {
-    type Error = String;
-    fn try_from(raw: RawPerJoint) -> Result<Self, String> {
+    type Error = InvalidConfig;
+    fn try_from(raw: RawPerJoint) -> Result<Self, InvalidConfig> {
         match raw {
             RawPerJoint::One(v) => Ok(PerJoint([v; NUM_JOINTS])),
             RawPerJoint::Many(v) if v.len() == 3 => {
@@ -31,10 +31,10 @@ impl TryFrom<RawPerJoint> for PerJoint {
             RawPerJoint::Many(v) if v.len() == NUM_JOINTS => {
                 Ok(PerJoint(std::array::from_fn(|j| v[j])))
             }
-            RawPerJoint::Many(v) => Err(format!(
+            RawPerJoint::Many(v) => Err(InvalidConfig(format!(
                 "expected one number, 3 (scap, hip, knee of every leg) or {NUM_JOINTS}, got {} numbers",
                 v.len()
-            )),
+            ))),
         }
     }
 }
@@ -353,6 +353,8 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("got 2 numbers"), "{e}");
+        let e = PerJoint::try_from(RawPerJoint::Many(vec![1.0; 5])).unwrap_err();
+        assert!(e.0.contains("got 5 numbers"), "{e}");
     }
 
     #[test]

@@ -150,10 +150,6 @@ impl Robot {
             name: config.name.clone(),
             message,
         };
-        let bad_urdf = |message: String| SimError::Urdf {
-            path: urdf_path.to_path_buf(),
-            message,
-        };
         if let Some(h) = config.task.success_height {
             if !(h.is_finite() && h > 0.0) {
                 return Err(bad(format!("task.success_height must be > 0, got {h}")));
@@ -171,7 +167,10 @@ impl Robot {
                 config.feet.len()
             )));
         }
-        let collapsed = crate::urdf::collapse(urdf).map_err(bad_urdf)?;
+        let collapsed = crate::urdf::collapse(urdf).map_err(|source| SimError::Urdf {
+            path: urdf_path.to_path_buf(),
+            source,
+        })?;
         let src = &collapsed.robot;
         let options = UrdfLoaderOptions {
             // Contacts between links joined by a joint are off; all other self-contacts stay on.
@@ -297,10 +296,7 @@ impl Robot {
         };
         robot.resolve_overlaps()?;
         robot.standing_height = robot.kinematic_height(&robot.config.postures.standing.clone());
-        robot.pd_standing_height = robot.settle_standing().map_err(|message| SimError::Robot {
-            name: robot.config.name.clone(),
-            message,
-        })?;
+        robot.pd_standing_height = robot.settle_standing()?;
         robot.success_height = robot
             .config
             .task
@@ -362,7 +358,11 @@ impl Robot {
 
     /// Stands the robot on flat ground at its standing posture for 1.5 s of PD control and returns the base height
     /// it settles at; an error if it does not stay up.
-    fn settle_standing(&self) -> std::result::Result<f32, String> {
+    fn settle_standing(&self) -> Result<f32> {
+        let bad = |message: String| SimError::Robot {
+            name: self.config.name.clone(),
+            message,
+        };
         let q = self.config.postures.standing;
         let mut w = crate::world::World::new(
             std::sync::Arc::new(self.clone()),
@@ -377,16 +377,19 @@ impl Robot {
             &q,
         );
         for _ in 0..600 {
-            w.step()
-                .map_err(|f| format!("standing under PD at postures.standing faults: {f:?}"))?;
+            w.step().map_err(|f| {
+                bad(format!(
+                    "standing under PD at postures.standing faults: {f:?}"
+                ))
+            })?;
         }
         let h = w.state().height;
         if h.is_nan() || h <= 0.5 * self.standing_height {
-            return Err(format!(
+            return Err(bad(format!(
                 "does not stand under PD at postures.standing: the base sinks to {h:.3} m of {:.3} m \
                  (gains too soft for the weight?)",
                 self.standing_height
-            ));
+            )));
         }
         Ok(h)
     }
@@ -544,6 +547,16 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("invalid URDF"), "{e}");
+
+        // Gains far too soft for 60 kg: it cannot hold its standing posture.
+        let mut c = config();
+        c.actuators.kp = Some(1.0);
+        c.actuators.kd = Some(0.1);
+        let e = Robot::from_parts(c, &urdf(), p).unwrap_err().to_string();
+        assert!(
+            e.contains("robot description aidin8") && e.contains("under PD at postures.standing"),
+            "{e}"
+        );
 
         let e = Robot::load("/nonexistent/robot.toml")
             .unwrap_err()

@@ -33,9 +33,38 @@ impl Collapsed {
     }
 }
 
+/// Why a URDF cannot become one simulated multibody; the message names the element at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum UrdfError {
+    /// Not readable as URDF (urdf-rs says where).
+    #[error(transparent)]
+    Parse(#[from] urdf_rs::UrdfError),
+    #[error(
+        "link {link:?}: collision element {index} is a mesh ({filename}); only boxes, cylinders, capsules and \
+         spheres are simulated: replace it by a primitive"
+    )]
+    MeshCollision {
+        link: String,
+        index: usize,
+        filename: String,
+    },
+    #[error("link {link:?}: inertial mass {mass} is not a finite, non-negative number")]
+    BadMass { link: String, mass: f64 },
+    #[error(
+        "joint {joint:?}: type {kind:?} is not simulated (only revolute, continuous and fixed joints)"
+    )]
+    UnsupportedJoint { joint: String, kind: JointType },
+    #[error("joint {joint:?}: no link named {link:?}")]
+    MissingLink { joint: String, link: String },
+    #[error("joint {joint:?} joins link {link:?} to itself")]
+    SelfJoint { joint: String, link: String },
+    #[error("the links must form one tree with one root; roots: {roots:?}")]
+    NotOneTree { roots: Vec<String> },
+}
+
 /// Reads the URDF text, refuses what cannot be simulated, and collapses its fixed joints.
-pub fn collapse(text: &str) -> Result<Collapsed, String> {
-    let mut robot = urdf_rs::read_from_string(text).map_err(|e| e.to_string())?;
+pub fn collapse(text: &str) -> Result<Collapsed, UrdfError> {
+    let mut robot = urdf_rs::read_from_string(text)?;
     for link in &mut robot.links {
         // A zero-sized box is what an empty `<geometry/>` reads as: it has no shape to collide with.
         link.collision.retain(
@@ -43,33 +72,36 @@ pub fn collapse(text: &str) -> Result<Collapsed, String> {
         );
         for (i, c) in link.collision.iter().enumerate() {
             if let Geometry::Mesh { filename, .. } = &c.geometry {
-                return Err(format!(
-                    "link {:?}: collision element {i} is a mesh ({filename}); only boxes, cylinders, capsules and \
-                     spheres are simulated: replace it by a primitive",
-                    link.name
-                ));
+                return Err(UrdfError::MeshCollision {
+                    link: link.name.clone(),
+                    index: i,
+                    filename: filename.clone(),
+                });
             }
         }
         if !(link.inertial.mass.value.is_finite() && link.inertial.mass.value >= 0.0) {
-            return Err(format!(
-                "link {:?}: inertial mass {} is not a finite, non-negative number",
-                link.name, link.inertial.mass.value
-            ));
+            return Err(UrdfError::BadMass {
+                link: link.name.clone(),
+                mass: link.inertial.mass.value,
+            });
         }
     }
     for j in &robot.joints {
         match j.joint_type {
             JointType::Fixed | JointType::Revolute | JointType::Continuous => {}
             ref other => {
-                return Err(format!(
-                    "joint {:?}: type {other:?} is not simulated (only revolute, continuous and fixed joints)",
-                    j.name
-                ))
+                return Err(UrdfError::UnsupportedJoint {
+                    joint: j.name.clone(),
+                    kind: other.clone(),
+                })
             }
         }
         for end in [&j.parent.link, &j.child.link] {
             if !robot.links.iter().any(|l| &l.name == end) {
-                return Err(format!("joint {:?}: no link named {end:?}", j.name));
+                return Err(UrdfError::MissingLink {
+                    joint: j.name.clone(),
+                    link: end.clone(),
+                });
             }
         }
     }
@@ -87,23 +119,27 @@ pub fn collapse(text: &str) -> Result<Collapsed, String> {
         let joint = robot.joints.remove(ji);
         let (parent, child) = (joint.parent.link, joint.child.link);
         if parent == child {
-            return Err(format!(
-                "joint {:?} joins link {parent:?} to itself",
-                joint.name
-            ));
+            return Err(UrdfError::SelfJoint {
+                joint: joint.name,
+                link: parent,
+            });
         }
         let t = iso(&joint.origin);
+        let missing = |link: &String| UrdfError::MissingLink {
+            joint: joint.name.clone(),
+            link: link.clone(),
+        };
         let ci = robot
             .links
             .iter()
             .position(|l| l.name == child)
-            .ok_or_else(|| format!("joint {:?}: no link named {child:?}", joint.name))?;
+            .ok_or_else(|| missing(&child))?;
         let c = robot.links.remove(ci);
         let p = robot
             .links
             .iter_mut()
             .find(|l| l.name == parent)
-            .ok_or_else(|| format!("joint {:?}: no link named {parent:?}", joint.name))?;
+            .ok_or_else(|| missing(&parent))?;
         p.inertial = combine(&p.inertial, &c.inertial, &t);
         for mut col in c.collision {
             col.origin = pose(&(t * iso(&col.origin)));
@@ -137,9 +173,7 @@ pub fn collapse(text: &str) -> Result<Collapsed, String> {
         .map(|l| l.name.clone())
         .collect();
     if roots.len() != 1 {
-        return Err(format!(
-            "the links must form one tree with one root; roots: {roots:?}"
-        ));
+        return Err(UrdfError::NotOneTree { roots });
     }
     Ok(Collapsed {
         robot,
@@ -282,16 +316,27 @@ mod tests {
             r#"<mesh filename="foot.stl"/>"#,
         );
         let e = collapse(&mesh).err().unwrap();
+        assert!(matches!(e, UrdfError::MeshCollision { .. }), "{e:?}");
+        let e = e.to_string();
         assert!(e.contains("link \"foot\"") && e.contains("mesh"), "{e}");
         let prismatic = URDF.replace(r#"type="continuous""#, r#"type="prismatic""#);
-        let e = collapse(&prismatic).err().unwrap();
+        let e = collapse(&prismatic).err().unwrap().to_string();
         assert!(
             e.contains("joint \"hip\"") && e.contains("Prismatic"),
             "{e}"
         );
         let dangling = URDF.replace(r#"<child link="leg"/>"#, r#"<child link="leg2"/>"#);
-        let e = collapse(&dangling).err().unwrap();
+        let e = collapse(&dangling).err().unwrap().to_string();
         assert!(e.contains("no link named \"leg2\""), "{e}");
-        assert!(collapse("<robot").is_err());
+        let heavy = URDF.replace(r#"<mass value="1"/>"#, r#"<mass value="-1"/>"#);
+        let e = collapse(&heavy).err().unwrap().to_string();
+        assert!(e.contains("link \"leg\"") && e.contains("mass -1"), "{e}");
+        let looped = URDF.replace(r#"<child link="trunk"/>"#, r#"<child link="root"/>"#);
+        let e = collapse(&looped).err().unwrap().to_string();
+        assert!(
+            e.contains("joint \"root_to_trunk\" joins link \"root\""),
+            "{e}"
+        );
+        assert!(matches!(collapse("<robot"), Err(UrdfError::Parse(_))));
     }
 }

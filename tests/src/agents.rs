@@ -171,10 +171,6 @@ impl Fleet {
         self.agents.iter().map(|a| a.endpoint.clone()).collect()
     }
 
-    pub fn ids(&self) -> Vec<String> {
-        self.agents.iter().map(|a| a.spec.id.clone()).collect()
-    }
-
     /// The agent with this id.
     pub fn agent(&mut self, id: &str) -> Option<&mut Agent> {
         self.agents.iter_mut().find(|a| a.spec.id == id)

@@ -73,14 +73,6 @@ impl Console {
         }
     }
 
-    /// The same console under another operator name.
-    pub fn as_operator(&self, operator: &str) -> Console {
-        Console {
-            operator: operator.to_string(),
-            ..self.clone()
-        }
-    }
-
     fn command(&self, args: &[&str]) -> Command {
         let mut cmd = Command::new(&self.bin);
         cmd.args(&self.net_args)

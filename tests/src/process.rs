@@ -55,10 +55,6 @@ impl Proc {
         })
     }
 
-    pub fn name(&self) -> &str {
-        &self.name
-    }
-
     pub fn pid(&self) -> u32 {
         self.child.id()
     }
@@ -144,23 +140,6 @@ impl Proc {
         let s = self.child.wait()?;
         self.status = Some(s);
         Ok(s)
-    }
-
-    /// SIGTERM (the agent closes its node and finishes its MCAP file), then SIGKILL after `grace`.
-    pub fn terminate(&mut self, grace: Duration) -> Result<ExitStatus, HarnessError> {
-        if let Some(s) = self.try_status() {
-            return Ok(s);
-        }
-        if let Ok(pid) = libc::pid_t::try_from(self.child.id()) {
-            // SAFETY: plain syscall on our own child's pid (not yet reaped, so not reused).
-            unsafe {
-                libc::kill(pid, libc::SIGTERM);
-            }
-        }
-        match self.wait(grace) {
-            Ok(s) => Ok(s),
-            Err(_) => self.kill9(),
-        }
     }
 }
 

@@ -112,10 +112,7 @@ fn check_layout(header: &Header) -> Result<(), PolicyError> {
             network: entry.name.clone(),
             reason,
         };
-        check_widths(&entry.widths).map_err(|reason| PolicyError::InvalidNetwork {
-            network: entry.name.clone(),
-            reason,
-        })?;
+        check_widths(&entry.name, &entry.widths)?;
         let needed = entry
             .needed_bytes()
             .ok_or_else(|| layout(format!("widths {:?} overflow a byte count", entry.widths)))?;

@@ -56,7 +56,7 @@ impl Mlp {
             network: name.clone(),
             reason,
         };
-        check_widths(&widths).map_err(invalid)?;
+        check_widths(&name, &widths)?;
         if layers.len() != widths.len() - 1 {
             return Err(invalid(format!(
                 "widths {widths:?} need {} layers, found {}",
@@ -235,16 +235,21 @@ impl Mlp {
     }
 }
 
-pub(crate) fn check_widths(widths: &[usize]) -> Result<(), String> {
+/// At least an input and an output width, each in `1..=MAX_WIDTH`; the error names `network` and the widths.
+pub(crate) fn check_widths(network: &str, widths: &[usize]) -> Result<(), PolicyError> {
+    let invalid = |reason: String| PolicyError::InvalidNetwork {
+        network: network.to_string(),
+        reason,
+    };
     if widths.len() < 2 {
-        return Err(format!(
+        return Err(invalid(format!(
             "widths need at least input and output, found {widths:?}"
-        ));
+        )));
     }
     if let Some(w) = widths.iter().find(|&&w| w == 0 || w > MAX_WIDTH) {
-        return Err(format!(
+        return Err(invalid(format!(
             "every width must be in 1..={MAX_WIDTH}, found {w} in {widths:?}"
-        ));
+        )));
     }
     Ok(())
 }
@@ -258,5 +263,24 @@ fn check_finite(network: &str, tensor: &str, values: &[f32]) -> Result<(), Polic
             value: values[index],
         }),
         None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_widths_name_the_network_and_the_width() {
+        let e = check_widths("actor", &[45]).unwrap_err();
+        assert!(matches!(&e, PolicyError::InvalidNetwork { network, .. } if network == "actor"));
+        assert!(e.to_string().contains("found [45]"), "{e}");
+        let e = check_widths("critic", &[45, 0, 1]).unwrap_err().to_string();
+        assert!(
+            e.contains("\"critic\"") && e.contains("found 0 in [45, 0, 1]"),
+            "{e}"
+        );
+        assert!(check_widths("actor", &[45, MAX_WIDTH + 1]).is_err());
+        assert!(check_widths("actor", &[45, MAX_WIDTH, 12]).is_ok());
     }
 }

@@ -3,16 +3,23 @@
 
 use serde::{Deserialize, Serialize};
 
+#[cfg(feature = "schema")]
+use crate::lease::{MAX_TTL_MS, MIN_TTL_MS};
 use crate::link::Mode;
 
 /// Who sends a request, under which lease, in which order and until when it is valid.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Auth {
     /// Strictly increasing per operator; a request with a sequence number at or below the last accepted one is refused.
     pub seq: u64,
     /// Unix time (ms) after which the request must not be applied.
     pub expires_at_ms: u64,
     /// Operator name (1..=64 printable characters).
+    #[cfg_attr(
+        feature = "schema",
+        schemars(length(min = 1, max = crate::replay::MAX_OPERATOR_LEN))
+    )]
     pub operator: String,
     /// The token of the lease the operator holds on this robot; not needed for `estop` and lease acquire/take-over.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -21,6 +28,7 @@ pub struct Auth {
 
 /// What to do. `estop` is accepted from anyone; everything else needs the lease.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum WireCommand {
     Recover,
@@ -30,19 +38,26 @@ pub enum WireCommand {
     Rearm,
     /// Sim-only kick / impulse / push / flip / drop; out-of-range arguments are refused.
     Disturb {
+        #[cfg_attr(
+            feature = "schema",
+            schemars(with = "super::schema::DisturbanceSchema")
+        )]
         disturbance: sim::Disturbance,
     },
     /// Take the lease if it is free (or expired, or already ours) for `ttl_ms`.
     LeaseAcquire {
+        #[cfg_attr(feature = "schema", schemars(range(min = MIN_TTL_MS, max = MAX_TTL_MS)))]
         ttl_ms: u64,
     },
     /// Extend our lease by `ttl_ms` from now (the heartbeat).
     LeaseRenew {
+        #[cfg_attr(feature = "schema", schemars(range(min = MIN_TTL_MS, max = MAX_TTL_MS)))]
         ttl_ms: u64,
     },
     LeaseRelease,
     /// Take the lease from whoever holds it; announced with a `lease_taken_over` event.
     LeaseTakeOver {
+        #[cfg_attr(feature = "schema", schemars(range(min = MIN_TTL_MS, max = MAX_TTL_MS)))]
         ttl_ms: u64,
     },
 }
@@ -61,7 +76,9 @@ impl WireCommand {
 
 /// A command request.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct CommandRequest {
+    #[cfg_attr(feature = "schema", schemars(schema_with = "super::schema::version"))]
     pub v: u32,
     #[serde(flatten)]
     pub auth: Auth,
@@ -70,6 +87,7 @@ pub struct CommandRequest {
 
 /// Why a well-formed request was refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum RefusalCode {
     /// The command needs a lease and the request carries none (or the robot has no lease holder).
@@ -106,6 +124,7 @@ pub enum RefusalCode {
 
 /// The lease as the node sees it after a lease operation.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct LeaseGrant {
     pub holder: String,
     pub token: String,
@@ -115,6 +134,7 @@ pub struct LeaseGrant {
 
 /// How a command went.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum CommandResult {
     Ack {
@@ -133,7 +153,9 @@ pub enum CommandResult {
 
 /// The reply to a [`CommandRequest`], echoing its sequence number.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct CommandReply {
+    #[cfg_attr(feature = "schema", schemars(schema_with = "super::schema::version"))]
     pub v: u32,
     pub seq: u64,
     pub result: CommandResult,

@@ -21,6 +21,7 @@ pub const MAX_LOG_REQUEST_BYTES: usize = 4 * 1024;
 
 /// Why a payload was not understood; sent back as an [`ErrorReply`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum ErrorCode {
     /// Over the size limit of its key.
@@ -45,7 +46,9 @@ pub struct WireError {
 
 /// The reply (a Zenoh error reply) to a payload the node could not decode.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct ErrorReply {
+    #[cfg_attr(feature = "schema", schemars(schema_with = "super::schema::version"))]
     pub v: u32,
     pub code: ErrorCode,
     pub message: String,
@@ -112,6 +115,7 @@ pub fn encode<T: Serialize>(msg: &T) -> Vec<u8> {
 
 /// Bad-input and outcome counters of a node (also published in every [`StateMsg`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct NetCounters {
     pub oversized: u64,
     pub malformed: u64,
@@ -126,7 +130,9 @@ pub struct NetCounters {
 
 /// `ars/robot/<id>/state`: the robot's state at the node's state rate.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct StateMsg {
+    #[cfg_attr(feature = "schema", schemars(schema_with = "super::schema::version"))]
     pub v: u32,
     pub robot: String,
     /// Counts publications since the node started.
@@ -138,7 +144,9 @@ pub struct StateMsg {
 
 /// `ars/robot/<id>/event`: one event.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct EventMsg {
+    #[cfg_attr(feature = "schema", schemars(schema_with = "super::schema::version"))]
     pub v: u32,
     pub robot: String,
     /// Counts events since the node started; a gap means a subscriber missed one.

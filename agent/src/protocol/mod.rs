@@ -1,5 +1,6 @@
 //! The wire protocol between an agent and its clients (console, trainer, tests): one key-expression tree and versioned
-//! JSON messages, decodable without Rust (JSON Schemas in `agent/schema/`).
+//! JSON messages, decodable without Rust (JSON Schemas in `agent/schema/`, derived from these types by the `schema`
+//! module, feature `schema`).
 //!
 //! | key                     | kind        | request → reply / payload                                   |
 //! |-------------------------|-------------|-------------------------------------------------------------|
@@ -19,6 +20,8 @@
 pub mod command;
 pub mod keys;
 pub mod messages;
+#[cfg(feature = "schema")]
+pub mod schema;
 pub mod transfer;
 
 pub use command::{

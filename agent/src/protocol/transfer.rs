@@ -28,11 +28,14 @@ pub fn b64_decode(text: &str) -> Result<Vec<u8>, String> {
 
 /// A detached ed25519 signature over the whole policy file (see `policy::signature`), as it travels in `begin`.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct WireSignature {
     /// 16 hex digits: the first 8 bytes of the SHA-256 of the signer's public key.
+    #[cfg_attr(feature = "schema", schemars(pattern("^[0-9a-f]{16}$")))]
     pub key_id: String,
     /// 128 hex digits: the 64-byte signature.
+    #[cfg_attr(feature = "schema", schemars(pattern("^[0-9a-fA-F]{128}$")))]
     pub ed25519: String,
 }
 
@@ -54,12 +57,14 @@ impl TryFrom<&WireSignature> for PolicySignature {
 
 /// A policy operation.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PolicyOp {
     /// Announces an upload of `size` bytes whose SHA-256 is `sha256`; replaces any unfinished upload.
     Begin {
         policy_id: String,
         size: u64,
+        #[cfg_attr(feature = "schema", schemars(pattern(super::schema::SHA256_HEX)))]
         sha256: String,
         /// Required by a robot configured with trusted keys; ignored (not checkable) by one without.
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -69,7 +74,9 @@ pub enum PolicyOp {
     Chunk {
         upload: u64,
         offset: u64,
+        #[cfg_attr(feature = "schema", schemars(extend("contentEncoding" = "base64")))]
         data: String,
+        #[cfg_attr(feature = "schema", schemars(pattern(super::schema::SHA256_HEX)))]
         sha256: String,
     },
     /// Checks size and overall SHA-256, validates the policy file and stages it; the runtime swaps at a tick boundary.
@@ -85,7 +92,9 @@ pub enum PolicyOp {
 
 /// A policy request; needs the lease.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct PolicyRequest {
+    #[cfg_attr(feature = "schema", schemars(schema_with = "super::schema::version"))]
     pub v: u32,
     #[serde(flatten)]
     pub auth: Auth,
@@ -94,6 +103,7 @@ pub struct PolicyRequest {
 
 /// How a policy operation went.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum PolicyResult {
     Started {
@@ -127,7 +137,9 @@ pub enum PolicyResult {
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct PolicyReply {
+    #[cfg_attr(feature = "schema", schemars(schema_with = "super::schema::version"))]
     pub v: u32,
     pub seq: u64,
     pub result: PolicyResult,
@@ -135,6 +147,7 @@ pub struct PolicyReply {
 
 /// A log operation; read-only, needs no lease.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum LogOp {
     List,
@@ -146,18 +159,22 @@ pub enum LogOp {
     Fetch {
         name: String,
         offset: u64,
+        #[cfg_attr(feature = "schema", schemars(range(max = MAX_CHUNK_BYTES)))]
         len: u64,
     },
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct LogRequest {
+    #[cfg_attr(feature = "schema", schemars(schema_with = "super::schema::version"))]
     pub v: u32,
     pub op: LogOp,
 }
 
 /// One MCAP file in the log directory.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct LogFileInfo {
     pub name: String,
     pub size: u64,
@@ -168,6 +185,7 @@ pub struct LogFileInfo {
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum LogResult {
     Files {
@@ -176,12 +194,15 @@ pub enum LogResult {
     Stat {
         name: String,
         size: u64,
+        #[cfg_attr(feature = "schema", schemars(pattern(super::schema::SHA256_HEX)))]
         sha256: String,
     },
     Chunk {
         name: String,
         offset: u64,
+        #[cfg_attr(feature = "schema", schemars(extend("contentEncoding" = "base64")))]
         data: String,
+        #[cfg_attr(feature = "schema", schemars(pattern(super::schema::SHA256_HEX)))]
         sha256: String,
         file_size: u64,
         eof: bool,
@@ -193,7 +214,9 @@ pub enum LogResult {
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct LogReply {
+    #[cfg_attr(feature = "schema", schemars(schema_with = "super::schema::version"))]
     pub v: u32,
     pub result: LogResult,
 }

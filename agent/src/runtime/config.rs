@@ -95,38 +95,45 @@ impl Default for RuntimeConfig {
     }
 }
 
+/// A runtime setting out of its range, or a backend rate it cannot run at: the message names the value.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct InvalidRuntimeConfig(pub String);
+
 impl RuntimeConfig {
     /// Checks every value; the message names the bad one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidRuntimeConfig> {
         let positive = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(format!("{name} must be finite and > 0, got {v}"))
+                Err(InvalidRuntimeConfig(format!(
+                    "{name} must be finite and > 0, got {v}"
+                )))
             }
         };
         positive("policy_rate_hz", self.policy_rate_hz)?;
         if self.policy_rate_hz > 10_000.0 {
-            return Err(format!(
+            return Err(InvalidRuntimeConfig(format!(
                 "policy_rate_hz must be at most 10000, got {}",
                 self.policy_rate_hz
-            ));
+            )));
         }
         let l = &self.limits;
         if !(l.position_margin.is_finite() && (0.0..0.5).contains(&l.position_margin)) {
-            return Err(format!(
+            return Err(InvalidRuntimeConfig(format!(
                 "limits.position_margin must be in [0, 0.5) rad, got {}",
                 l.position_margin
-            ));
+            )));
         }
         if let Some(v) = l.velocity {
             positive("limits.velocity", v as f64)?;
         }
         if !(l.velocity_hold_s.is_finite() && (0.0..=1.0).contains(&l.velocity_hold_s)) {
-            return Err(format!(
+            return Err(InvalidRuntimeConfig(format!(
                 "limits.velocity_hold_s must be in [0, 1] s, got {}",
                 l.velocity_hold_s
-            ));
+            )));
         }
         if let Some(t) = l.torque {
             positive("limits.torque", t as f64)?;
@@ -137,56 +144,62 @@ impl RuntimeConfig {
             ("fall.recovered_tilt_deg", f.recovered_tilt_deg),
         ] {
             if !(v.is_finite() && v > 0.0 && v <= 180.0) {
-                return Err(format!("{name} must be in (0, 180], got {v}"));
+                return Err(InvalidRuntimeConfig(format!(
+                    "{name} must be in (0, 180], got {v}"
+                )));
             }
         }
         if f.recovered_tilt_deg >= f.max_tilt_deg {
-            return Err(format!(
+            return Err(InvalidRuntimeConfig(format!(
                 "fall.recovered_tilt_deg ({}) must be below fall.max_tilt_deg ({})",
                 f.recovered_tilt_deg, f.max_tilt_deg
-            ));
+            )));
         }
         if let Some(h) = f.min_height {
             if !(h.is_finite() && h >= 0.0) {
-                return Err(format!("fall.min_height must be >= 0, got {h}"));
+                return Err(InvalidRuntimeConfig(format!(
+                    "fall.min_height must be >= 0, got {h}"
+                )));
             }
         }
         if !(f.hold_s.is_finite() && (0.0..=10.0).contains(&f.hold_s)) {
-            return Err(format!(
+            return Err(InvalidRuntimeConfig(format!(
                 "fall.hold_s must be in [0, 10] s, got {}",
                 f.hold_s
-            ));
+            )));
         }
         positive("stand_duration_s", self.stand_duration_s as f64)?;
         if self.initial_mode == Mode::Recover {
-            return Err(
+            return Err(InvalidRuntimeConfig(
                 "initial_mode recover is not allowed: start in damp, stand or estop".into(),
-            );
-        }
-        if !(1..=1 << 20).contains(&self.event_capacity) {
-            return Err(format!(
-                "event_capacity must be in 1..=1048576, got {}",
-                self.event_capacity
             ));
         }
+        if !(1..=1 << 20).contains(&self.event_capacity) {
+            return Err(InvalidRuntimeConfig(format!(
+                "event_capacity must be in 1..=1048576, got {}",
+                self.event_capacity
+            )));
+        }
         if self.stats_every == 0 {
-            return Err("stats_every must be >= 1".into());
+            return Err(InvalidRuntimeConfig("stats_every must be >= 1".into()));
         }
         Ok(())
     }
 
     /// PD periods per policy step for a backend at `pd_rate_hz`.
-    pub fn decimation(&self, pd_rate_hz: f64) -> Result<u32, String> {
+    pub fn decimation(&self, pd_rate_hz: f64) -> Result<u32, InvalidRuntimeConfig> {
         if !(pd_rate_hz.is_finite() && pd_rate_hz > 0.0) {
-            return Err(format!("backend PD rate must be > 0 Hz, got {pd_rate_hz}"));
+            return Err(InvalidRuntimeConfig(format!(
+                "backend PD rate must be > 0 Hz, got {pd_rate_hz}"
+            )));
         }
         let ratio = pd_rate_hz / self.policy_rate_hz;
         let n = ratio.round();
         if n < 1.0 || (ratio - n).abs() > 1e-6 * ratio {
-            return Err(format!(
+            return Err(InvalidRuntimeConfig(format!(
                 "backend PD rate {pd_rate_hz} Hz is not a whole multiple of policy_rate_hz {}",
                 self.policy_rate_hz
-            ));
+            )));
         }
         Ok(n as u32)
     }
@@ -202,23 +215,28 @@ mod tests {
         c.validate().unwrap();
         assert_eq!(c.decimation(400.0), Ok(4));
         assert_eq!(c.decimation(1000.0), Ok(10));
-        assert!(c.decimation(450.0).unwrap_err().contains("whole multiple"));
+        let e = c.decimation(450.0).unwrap_err();
+        assert!(
+            e.0.contains("450 Hz") && e.0.contains("whole multiple"),
+            "{e}"
+        );
+        assert!(c.decimation(-1.0).unwrap_err().0.contains("got -1"));
     }
 
     #[test]
     fn bad_values_name_the_field() {
         let json = r#"{"policy_rate_hz": -1}"#;
         let c: RuntimeConfig = serde_json::from_str(json).unwrap();
-        assert!(c.validate().unwrap_err().contains("policy_rate_hz"));
+        assert!(c.validate().unwrap_err().0.contains("policy_rate_hz"));
         let json = r#"{"fall": {"max_tilt_deg": 10, "recovered_tilt_deg": 20}}"#;
         let c: RuntimeConfig = serde_json::from_str(json).unwrap();
-        assert!(c.validate().unwrap_err().contains("recovered_tilt_deg"));
+        assert!(c.validate().unwrap_err().0.contains("recovered_tilt_deg"));
         assert!(serde_json::from_str::<RuntimeConfig>(r#"{"polcy_rate_hz": 1}"#).is_err());
         for hold in ["-0.01", "2.0"] {
             let json = format!(r#"{{"limits": {{"velocity_hold_s": {hold}}}}}"#);
             let c: RuntimeConfig = serde_json::from_str(&json).unwrap();
             assert!(
-                c.validate().unwrap_err().contains("velocity_hold_s"),
+                c.validate().unwrap_err().0.contains("velocity_hold_s"),
                 "{hold}"
             );
         }

@@ -78,8 +78,8 @@ impl RuntimeHandle {
             )));
         }
         let slot = self.shared.next_slot.fetch_add(1, Ordering::Relaxed);
-        let loaded =
-            LoadedPolicy::prepare(slot, policy, &self.shared.spec).map_err(Refusal::Invalid)?;
+        let loaded = LoadedPolicy::prepare(slot, policy, &self.shared.spec)
+            .map_err(|e| Refusal::Invalid(e.to_string()))?;
         self.ids().insert(slot, id);
         self.drain_retired();
         let req = self.next_id();

@@ -35,7 +35,7 @@ mod stats;
 mod swap;
 
 pub use command::{Applied, Command, Refusal};
-pub use config::{FallDetection, RuntimeConfig, SoftLimits};
+pub use config::{FallDetection, InvalidRuntimeConfig, RuntimeConfig, SoftLimits};
 pub use control::LoopReport;
 pub use events::{Event, LimitKind, ModeCause};
 pub use handle::RuntimeHandle;
@@ -43,4 +43,4 @@ pub use mode::Mode;
 pub use runner::{Runtime, RuntimeError};
 pub use snapshot::Snapshot;
 pub use stats::LoopStats;
-pub use swap::LoadedPolicy;
+pub use swap::{IncompatiblePolicy, LoadedPolicy};

@@ -8,21 +8,25 @@ use sim::action::ACTION_DIM;
 use sim::OBS_DIM;
 
 use super::channels::Shared;
-use super::config::RuntimeConfig;
+use super::config::{InvalidRuntimeConfig, RuntimeConfig};
 use super::control::{ControlLoop, LoopReport};
 use super::events::EventQueue;
 use super::handle::RuntimeHandle;
 use super::snapshot::{snapshot_channel, Snapshot};
-use super::swap::{LoadedPolicy, PolicySlots};
+use super::swap::{IncompatiblePolicy, LoadedPolicy, PolicySlots};
 use crate::policy::{PolicyFile, RobotSpec};
 use crate::robot::Backend;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RuntimeError {
     #[error("invalid runtime configuration: {0}")]
-    Config(String),
+    Config(#[from] InvalidRuntimeConfig),
     #[error("policy {id:?} refused: {reason}")]
-    Policy { id: String, reason: String },
+    Policy {
+        id: String,
+        #[source]
+        reason: IncompatiblePolicy,
+    },
     #[error("robot backend unusable: {0}")]
     Robot(String),
     #[error("cannot start the control thread: {0}")]
@@ -55,9 +59,9 @@ impl Runtime {
         cfg: RuntimeConfig,
         on_start: fn(),
     ) -> Result<(Runtime, RuntimeHandle), RuntimeError> {
-        cfg.validate().map_err(RuntimeError::Config)?;
+        cfg.validate()?;
         let pd_rate = robot.pd_rate_hz();
-        let decimation = cfg.decimation(pd_rate).map_err(RuntimeError::Config)?;
+        let decimation = cfg.decimation(pd_rate)?;
         let info = robot.info().clone();
         if !(info.kp.is_finite() && info.kp > 0.0 && info.kd.is_finite() && info.kd >= 0.0) {
             return Err(RuntimeError::Robot(format!(

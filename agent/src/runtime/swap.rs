@@ -14,30 +14,53 @@ pub struct LoadedPolicy {
     pub scratch: Scratch,
 }
 
+/// Why a policy file that loaded cannot act on this robot; the message names both sides.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum IncompatiblePolicy {
+    #[error("policy is for robot {found:?}, this robot is {expected:?}")]
+    Robot { found: String, expected: String },
+    #[error(
+        "policy maps {found_obs} observations to {found_act} actions, this robot needs {obs} to {act}"
+    )]
+    Dims {
+        found_obs: usize,
+        found_act: usize,
+        obs: usize,
+        act: usize,
+    },
+    #[error("policy action_scale is {found}, the action mapping uses {expected}")]
+    ActionScale { found: f32, expected: f32 },
+}
+
 impl LoadedPolicy {
     /// Checks that `file` fits this robot and the shared action mapping, then allocates its buffers.
-    pub fn prepare(slot: u32, file: PolicyFile, spec: &RobotSpec) -> Result<LoadedPolicy, String> {
+    pub fn prepare(
+        slot: u32,
+        file: PolicyFile,
+        spec: &RobotSpec,
+    ) -> Result<LoadedPolicy, IncompatiblePolicy> {
         let found = file.spec();
         if found.name != spec.name {
-            return Err(format!(
-                "policy is for robot {:?}, this robot is {:?}",
-                found.name, spec.name
-            ));
+            return Err(IncompatiblePolicy::Robot {
+                found: found.name,
+                expected: spec.name.clone(),
+            });
         }
         if found.obs_dim != spec.obs_dim || found.act_dim != spec.act_dim {
-            return Err(format!(
-                "policy maps {} observations to {} actions, this robot needs {} to {}",
-                found.obs_dim, found.act_dim, spec.obs_dim, spec.act_dim
-            ));
+            return Err(IncompatiblePolicy::Dims {
+                found_obs: found.obs_dim,
+                found_act: found.act_dim,
+                obs: spec.obs_dim,
+                act: spec.act_dim,
+            });
         }
         // The runtime maps actions with the one shared mapping (sim::action); a policy trained with another
         // scale would be driven wrongly.
         if (file.action_scale() - sim::action::ACTION_SCALE).abs() > 1e-6 {
-            return Err(format!(
-                "policy action_scale is {}, the action mapping uses {}",
-                file.action_scale(),
-                sim::action::ACTION_SCALE
-            ));
+            return Err(IncompatiblePolicy::ActionScale {
+                found: file.action_scale(),
+                expected: sim::action::ACTION_SCALE,
+            });
         }
         let controller = file.into_controller();
         let scratch = controller.scratch();
@@ -134,6 +157,50 @@ mod tests {
             controller,
             scratch,
         })
+    }
+
+    #[test]
+    fn a_policy_for_another_robot_or_scale_is_refused_by_name() {
+        let spec = RobotSpec {
+            name: "aidin8".into(),
+            obs_dim: 45,
+            act_dim: 12,
+        };
+        let file = |robot: &str, scale: f32| {
+            let joints = (0..12).map(|j| format!("j{j}")).collect();
+            let net = random_mlp("actor", &[45, 8, 12], false, 1).unwrap();
+            PolicyFile::new(
+                robot,
+                joints,
+                scale,
+                Controller::single(net),
+                Default::default(),
+            )
+            .unwrap()
+        };
+        let e = LoadedPolicy::prepare(1, file("mini12", sim::action::ACTION_SCALE), &spec)
+            .err()
+            .unwrap();
+        assert!(matches!(e, IncompatiblePolicy::Robot { .. }), "{e}");
+        assert!(e.to_string().contains("\"mini12\""), "{e}");
+        let e = LoadedPolicy::prepare(1, file("aidin8", 0.5), &spec)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("action_scale is 0.5"), "{e}");
+        let narrow = RobotSpec {
+            obs_dim: 48,
+            ..spec.clone()
+        };
+        let e = LoadedPolicy::prepare(1, file("aidin8", sim::action::ACTION_SCALE), &narrow)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("maps 45 observations") && e.contains("needs 48"),
+            "{e}"
+        );
+        assert!(LoadedPolicy::prepare(1, file("aidin8", sim::action::ACTION_SCALE), &spec).is_ok());
     }
 
     #[test]

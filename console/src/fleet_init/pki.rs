@@ -160,6 +160,31 @@ pub struct Kept {
     pub not_after: String,
 }
 
+/// Why a kept certificate does not fit the fleet; the message says what it holds and what the fleet expects.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum KeptCertError {
+    #[error("not a PEM certificate: {0}")]
+    NotPem(String),
+    #[error("not an X.509 certificate: {0}")]
+    NotX509(String),
+    #[error("its common name is {found:?}, the fleet's subject is {subject:?}")]
+    CommonName {
+        found: Option<String>,
+        subject: String,
+    },
+    #[error("it does not belong to its key (the .key beside it)")]
+    WrongKey,
+    #[error("the CA certificate: {0}")]
+    BadCa(String),
+    #[error("it was not signed by this fleet's CA (certs/ca.pem)")]
+    NotSignedByCa,
+    #[error("it names {found:?}, the fleet's router hosts are {expected:?}")]
+    Names {
+        found: BTreeSet<String>,
+        expected: BTreeSet<String>,
+    },
+}
+
 /// Checks a kept certificate: CN `subject`, the public half of `key`, signed by `ca`, and (when given) exactly the
 /// names `sans`. The error says what is wrong.
 pub fn check_node_cert(
@@ -168,40 +193,41 @@ pub fn check_node_cert(
     key: &KeyPair,
     subject: &str,
     sans: Option<&[String]>,
-) -> Result<Kept, String> {
+) -> Result<Kept, KeptCertError> {
     let (_, pem) = x509_parser::pem::parse_x509_pem(cert_pem)
-        .map_err(|e| format!("not a PEM certificate: {e}"))?;
+        .map_err(|e| KeptCertError::NotPem(e.to_string()))?;
     let cert = pem
         .parse_x509()
-        .map_err(|e| format!("not an X.509 certificate: {e}"))?;
+        .map_err(|e| KeptCertError::NotX509(e.to_string()))?;
     let cn = cert
         .subject()
         .iter_common_name()
         .next()
         .and_then(|a| a.as_str().ok());
     if cn != Some(subject) {
-        return Err(format!(
-            "its common name is {cn:?}, the fleet's subject is {subject:?}"
-        ));
+        return Err(KeptCertError::CommonName {
+            found: cn.map(str::to_string),
+            subject: subject.to_string(),
+        });
     }
     if cert.public_key().subject_public_key.data.as_ref() != key.der_bytes() {
-        return Err("it does not belong to its key (the .key beside it)".into());
+        return Err(KeptCertError::WrongKey);
     }
     let (_, ca_pem) = x509_parser::pem::parse_x509_pem(&ca.cert_pem)
-        .map_err(|e| format!("the CA certificate: {e}"))?;
+        .map_err(|e| KeptCertError::BadCa(e.to_string()))?;
     let ca_cert = ca_pem
         .parse_x509()
-        .map_err(|e| format!("the CA certificate: {e}"))?;
+        .map_err(|e| KeptCertError::BadCa(e.to_string()))?;
     cert.verify_signature(Some(ca_cert.public_key()))
-        .map_err(|_| "it was not signed by this fleet's CA (certs/ca.pem)".to_string())?;
+        .map_err(|_| KeptCertError::NotSignedByCa)?;
     if let Some(want) = sans {
         let have = names(&cert);
         let want: BTreeSet<String> = want.iter().map(|h| canonical(h)).collect();
         if have != want {
-            return Err(format!(
-                "it names {:?}, the fleet's router hosts are {:?}",
-                have, want
-            ));
+            return Err(KeptCertError::Names {
+                found: have,
+                expected: want,
+            });
         }
     }
     let not_after = cert.validity().not_after;
@@ -240,4 +266,51 @@ fn names(cert: &X509Certificate<'_>) -> BTreeSet<String> {
             _ => None,
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn new_ca() -> Ca {
+        let key = new_key(CA_NAME).expect("key");
+        let pem = ca_cert(&key).expect("ca cert");
+        load_ca(pem.as_bytes(), key, Path::new("certs/ca.pem")).expect("ca")
+    }
+
+    #[test]
+    fn a_kept_certificate_that_does_not_fit_says_what_it_holds() {
+        let ca = new_ca();
+        let key = new_key("r1").expect("key");
+        let sans = vec!["10.0.0.1".to_string()];
+        let cert = node_cert(&ca, &key, "r1", &sans, true, 30).expect("cert");
+        let cert = cert.as_bytes();
+        assert!(check_node_cert(&ca, cert, &key, "r1", Some(&sans)).is_ok());
+        let e = check_node_cert(&ca, cert, &key, "r2", None).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "its common name is Some(\"r1\"), the fleet's subject is \"r2\""
+        );
+        let hosts = vec!["router.lan".to_string()];
+        let e = check_node_cert(&ca, cert, &key, "r1", Some(&hosts))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("{\"10.0.0.1\"}") && e.contains("{\"router.lan\"}"),
+            "{e}"
+        );
+        let stranger = new_key("r1").expect("key");
+        assert_eq!(
+            check_node_cert(&ca, cert, &stranger, "r1", None).unwrap_err(),
+            KeptCertError::WrongKey
+        );
+        assert_eq!(
+            check_node_cert(&new_ca(), cert, &key, "r1", None).unwrap_err(),
+            KeptCertError::NotSignedByCa
+        );
+        assert!(matches!(
+            check_node_cert(&ca, b"junk", &key, "r1", None),
+            Err(KeptCertError::NotPem(_))
+        ));
+    }
 }

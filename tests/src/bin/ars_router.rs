@@ -1,6 +1,6 @@
 //! `ars-router`: a Zenoh session in router mode for the cross-process tests — what `zenohd` would be, in a few lines,
 //! built from the workspace's own zenoh (no second zenoh build, no plugins). Prints `ars-router: up <endpoints>` once it
-//! listens; runs until killed (tests kill it with SIGKILL or SIGTERM).
+//! listens; runs until killed (the tests send SIGKILL).
 
 use anyhow::{Context, Result};
 use clap::Parser;

@@ -6,7 +6,7 @@
 //! ARS without imitation and ARS without the hip-torque-limit term. A stage whose `summary.json` exists is done and
 //! skipped; one with a checkpoint resumes from it.
 
-use crate::ars::preset::Preset;
+use crate::ars::preset::{InvalidWarmStart, Preset};
 use crate::ars::task::TaskConfig;
 use crate::ars::train::{run_stage, Progress, Stage, TrainError, TrainSummary};
 use crate::envs::selector_env::SKILLS;
@@ -57,29 +57,48 @@ pub struct PipelineSizes {
     pub tune_reference: Option<crate::reference::tune::TuneConfig>,
 }
 
+/// A `[pipeline]` table with a value out of range; the message names the field.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum InvalidPipeline {
+    #[error("pipeline iterations must be at least 1")]
+    NoIterations,
+    #[error("pipeline.seeds must name at least one seed")]
+    NoSeeds,
+    #[error("pipeline.seeds repeats a seed: {0:?}")]
+    RepeatedSeed(Vec<u64>),
+    #[error(transparent)]
+    WarmStart(#[from] InvalidWarmStart),
+    /// The tuner's own message starts with its table (`tune_reference.episodes …`).
+    #[error("pipeline.{0}")]
+    TuneReference(String),
+    #[error("pipeline.{name} must be in (0, 1], got {lr}")]
+    LearningRate { name: &'static str, lr: f64 },
+}
+
 impl PipelineSizes {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidPipeline> {
         if self.standup_iterations == 0
             || self.selfright_iterations == 0
             || self.selector_iterations == 0
             || self.student_iterations == 0
         {
-            return Err("pipeline iterations must be at least 1".into());
+            return Err(InvalidPipeline::NoIterations);
         }
         if self.seeds.is_empty() {
-            return Err("pipeline.seeds must name at least one seed".into());
+            return Err(InvalidPipeline::NoSeeds);
         }
         let mut seen = self.seeds.clone();
         seen.sort_unstable();
         seen.dedup();
         if seen.len() != self.seeds.len() {
-            return Err(format!("pipeline.seeds repeats a seed: {:?}", self.seeds));
+            return Err(InvalidPipeline::RepeatedSeed(self.seeds.clone()));
         }
         if let Some(w) = &self.selector_warm_start {
             w.validate("pipeline.selector_warm_start")?;
         }
         if let Some(t) = &self.tune_reference {
-            t.validate().map_err(|e| format!("pipeline.{e}"))?;
+            t.validate()
+                .map_err(|e| InvalidPipeline::TuneReference(e.to_string()))?;
         }
         for (name, lr) in [
             ("student_learning_rate", self.student_learning_rate),
@@ -89,7 +108,7 @@ impl PipelineSizes {
             ),
         ] {
             if let Some(lr) = lr.filter(|lr| !(lr.is_finite() && *lr > 0.0 && *lr <= 1.0)) {
-                return Err(format!("pipeline.{name} must be in (0, 1], got {lr}"));
+                return Err(InvalidPipeline::LearningRate { name, lr });
             }
         }
         Ok(())
@@ -326,7 +345,7 @@ fn tuned_reference(
     let record = crate::reference::tune::tune_balance(robot, &task, start, cfg, |i, c, b| {
         observer.tuning(i, cfg.steps, c, b)
     })
-    .map_err(TrainError::Config)?;
+    .map_err(|e| TrainError::Config(e.0))?;
     let text = serde_json::to_string_pretty(&record).map_err(|e| io(std::io::Error::other(e)))?;
     agent::atomic_file::write(&path, text.as_bytes()).map_err(|e| TrainError::Io {
         path: e.path,
@@ -577,7 +596,9 @@ mod tests {
         let mut s = sizes();
         assert!(s.validate().is_ok());
         s.seeds = vec![1, 1];
-        assert!(s.validate().unwrap_err().contains("repeats"));
+        let e = s.validate().unwrap_err();
+        assert_eq!(e, InvalidPipeline::RepeatedSeed(vec![1, 1]));
+        assert!(e.to_string().contains("repeats a seed: [1, 1]"), "{e}");
         s.seeds.clear();
         assert!(s.validate().is_err());
         let mut s = sizes();
@@ -593,16 +614,16 @@ mod tests {
             tilt_switch: Default::default(),
             policy: None,
         });
-        let e = s.validate().unwrap_err();
+        let e = s.validate().unwrap_err().to_string();
         assert!(e.contains("pipeline.selector_warm_start.beta_floor"), "{e}");
         for lr in [0.0, -1e-4, f64::NAN, 2.0] {
             let mut s = sizes();
             s.student_learning_rate = Some(lr);
-            let e = s.validate().unwrap_err();
+            let e = s.validate().unwrap_err().to_string();
             assert!(e.contains("pipeline.student_learning_rate"), "{e}");
             let mut s = sizes();
             s.student_final_learning_rate = Some(lr);
-            let e = s.validate().unwrap_err();
+            let e = s.validate().unwrap_err().to_string();
             assert!(e.contains("pipeline.student_final_learning_rate"), "{e}");
         }
     }

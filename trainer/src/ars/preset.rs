@@ -52,32 +52,72 @@ pub struct WarmStart {
     pub policy: Option<std::path::PathBuf>,
 }
 
+/// A warm start's setting out of range; `table` is where it sits in the preset (`warm_start`,
+/// `pipeline.selector_warm_start`), and the message names the field and its value.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum InvalidWarmStart {
+    #[error("{table} needs beta > 0 and iterations >= 1, got {beta} and {iterations}")]
+    Schedule {
+        table: String,
+        beta: f32,
+        iterations: u64,
+    },
+    #[error("{table}.beta_floor must be in 0..=beta ({beta}), got {beta_floor}")]
+    BetaFloor {
+        table: String,
+        beta: f32,
+        beta_floor: f32,
+    },
+    /// The balance gains' own message starts with the field (`balance.k_roll …`).
+    #[error("{table}.{reason}")]
+    Balance { table: String, reason: String },
+    #[error("{table}.roll_over: {reason}")]
+    RollOver { table: String, reason: String },
+    #[error("{table}.tilt_switch: {reason}")]
+    TiltSwitch { table: String, reason: String },
+    #[error("{table}.policy is empty")]
+    EmptyPolicy { table: String },
+}
+
 impl WarmStart {
     /// Checks every number; errors name the field under `table` (`warm_start`, `pipeline.selector_warm_start`).
-    pub fn validate(&self, table: &str) -> Result<(), String> {
+    pub fn validate(&self, table: &str) -> Result<(), InvalidWarmStart> {
+        let table = table.to_string();
         if !(self.beta.is_finite() && self.beta > 0.0 && self.iterations > 0) {
-            return Err(format!(
-                "{table} needs beta > 0 and iterations >= 1, got {} and {}",
-                self.beta, self.iterations
-            ));
+            return Err(InvalidWarmStart::Schedule {
+                table,
+                beta: self.beta,
+                iterations: self.iterations,
+            });
         }
         if !(self.beta_floor.is_finite() && (0.0..=self.beta).contains(&self.beta_floor)) {
-            return Err(format!(
-                "{table}.beta_floor must be in 0..=beta ({}), got {}",
-                self.beta, self.beta_floor
-            ));
+            return Err(InvalidWarmStart::BetaFloor {
+                table,
+                beta: self.beta,
+                beta_floor: self.beta_floor,
+            });
         }
+        // The references' validators report text: it stays the reason, after the table's name.
         self.balance
             .validate()
-            .map_err(|e| format!("{table}.{e}"))?;
+            .map_err(|e| InvalidWarmStart::Balance {
+                table: table.clone(),
+                reason: e.to_string(),
+            })?;
         self.roll_over
             .validate()
-            .map_err(|e| format!("{table}.roll_over: {e}"))?;
+            .map_err(|e| InvalidWarmStart::RollOver {
+                table: table.clone(),
+                reason: e.to_string(),
+            })?;
         self.tilt_switch
             .validate()
-            .map_err(|e| format!("{table}.tilt_switch: {e}"))?;
+            .map_err(|e| InvalidWarmStart::TiltSwitch {
+                table: table.clone(),
+                reason: e.to_string(),
+            })?;
         match &self.policy {
-            Some(p) if p.as_os_str().is_empty() => Err(format!("{table}.policy is empty")),
+            Some(p) if p.as_os_str().is_empty() => Err(InvalidWarmStart::EmptyPolicy { table }),
             _ => Ok(()),
         }
     }
@@ -138,10 +178,11 @@ impl Preset {
             )));
         }
         if let Some(w) = &p.warm_start {
-            w.validate("warm_start").map_err(invalid)?;
+            w.validate("warm_start")
+                .map_err(|e| invalid(e.to_string()))?;
         }
         if let Some(sizes) = &p.pipeline {
-            sizes.validate().map_err(invalid)?;
+            sizes.validate().map_err(|e| invalid(e.to_string()))?;
         }
         if p.iterations == 0 || p.checkpoint_every == 0 {
             return Err(invalid(
@@ -215,6 +256,32 @@ mod tests {
         assert!(lean("{ k_roll = 19.0 }").is_err());
         assert!(lean("{ k_roll = nan }").is_err());
         assert!(lean("{ k_yaw = 1.0 }").is_err());
+    }
+
+    #[test]
+    fn warm_start_errors_name_the_table_and_the_value() {
+        let cpu = Preset::resolve("cpu").unwrap();
+        let good = cpu.warm_start.expect("cpu has a warm start");
+        let bad = WarmStart {
+            beta: 0.0,
+            ..good.clone()
+        };
+        let e = bad.validate("warm_start").unwrap_err();
+        assert!(matches!(e, InvalidWarmStart::Schedule { .. }), "{e}");
+        let e = e.to_string();
+        assert!(
+            e.starts_with("warm_start needs beta > 0") && e.contains("got 0 and"),
+            "{e}"
+        );
+        let bad = WarmStart {
+            policy: Some(std::path::PathBuf::new()),
+            ..good
+        };
+        let e = bad.validate("pipeline.selector_warm_start").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "pipeline.selector_warm_start.policy is empty"
+        );
     }
 
     #[test]

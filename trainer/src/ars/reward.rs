@@ -113,13 +113,18 @@ impl Weights {
         ]
     }
 
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), NonFiniteWeights> {
         if self.as_array().iter().any(|w| !w.is_finite()) {
-            return Err(format!("reward weights must be finite, got {self:?}"));
+            return Err(NonFiniteWeights(self.clone()));
         }
         Ok(())
     }
 }
+
+/// Reward weights with a NaN or infinite entry; the message lists every weight by name.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("reward weights must be finite, got {0:?}")]
+pub struct NonFiniteWeights(pub Weights);
 
 /// The unweighted value of every term for one step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -204,6 +209,24 @@ impl RewardSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn non_finite_weights_are_named() {
+        let mut w = Weights {
+            joint_position: 1.0,
+            orientation: -5.0,
+            base_height: 1.0,
+            torque: -1e-4,
+            action: -1e-3,
+            joint_speed: -1.0,
+            joint_acceleration: -1e-7,
+            hip_torque_limit: -1.0,
+        };
+        assert!(w.validate().is_ok());
+        w.torque = f32::NAN;
+        let e = w.validate().unwrap_err().to_string();
+        assert!(e.contains("torque: NaN"), "{e}");
+    }
 
     #[test]
     fn kernel_by_hand() {

@@ -95,7 +95,9 @@ impl TaskConfig {
             message,
         };
         let task: TaskConfig = toml::from_str(text).map_err(|e| invalid(e.to_string()))?;
-        task.weights.validate().map_err(invalid)?;
+        task.weights
+            .validate()
+            .map_err(|e| invalid(e.to_string()))?;
         task.init.validate().map_err(|e| invalid(e.0))?;
         if !(task.kernel_alpha.is_finite() && task.kernel_alpha > 0.0) {
             return Err(invalid(format!(

@@ -460,11 +460,11 @@ fn warm_start_teacher(
             &robot.knee_bend(),
         ))),
         Reference::RollOver => Box::new(PolicyTeacher::new(
-            RollOver::new(w.roll_over, robot).map_err(TrainError::Config)?,
+            RollOver::new(w.roll_over, robot).map_err(|e| TrainError::Config(e.0))?,
         )),
         Reference::TiltSwitch => Box::new(
             crate::reference::tilt_switch::TiltChoiceTeacher::new(w.tilt_switch)
-                .map_err(TrainError::Config)?,
+                .map_err(|e| TrainError::Config(e.0))?,
         ),
     })
 }

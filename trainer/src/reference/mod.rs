@@ -7,3 +7,9 @@ pub mod scripted;
 pub mod teacher;
 pub mod tilt_switch;
 pub mod tune;
+
+/// A scripted reference's settings out of range, or a reference that cannot be built from them; the message names
+/// the offending values.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct InvalidReference(pub String);

@@ -21,6 +21,7 @@
 //! - a < `sit_above`: the sitting posture, the self-right skill's target.
 
 use crate::act::Act;
+use crate::reference::InvalidReference;
 use serde::{Deserialize, Serialize};
 use sim::observation::layout;
 use sim::{ACTION_DIM, NUM_JOINTS, NUM_LEGS, OBS_DIM};
@@ -118,12 +119,12 @@ impl RollOverConfig {
             message,
         };
         let config: Self = toml::from_str(&text).map_err(|e| invalid(e.to_string()))?;
-        config.validate().map_err(invalid)?;
+        config.validate().map_err(|e| invalid(e.0))?;
         Ok(config)
     }
 
     /// Bands ordered within 0–180°, angles finite and within ±π, gain positive; the message names the field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidReference> {
         let bands = [
             self.sit_above,
             self.extend_above,
@@ -135,10 +136,10 @@ impl RollOverConfig {
             .all(|b| b.is_finite() && (0.0..=180.0).contains(b))
             || !bands.windows(2).all(|w| w[0] <= w[1])
         {
-            return Err(format!(
+            return Err(InvalidReference(format!(
                 "roll-over bands must satisfy 0 ≤ sit_above ≤ extend_above ≤ push_above ≤ rolling_below ≤ 180, \
                  got {bands:?}"
-            ));
+            )));
         }
         let angles = [
             ("level_band", self.level_band),
@@ -154,16 +155,16 @@ impl RollOverConfig {
         ];
         for (name, v) in angles {
             if !v.is_finite() || v.abs() > std::f32::consts::PI {
-                return Err(format!(
+                return Err(InvalidReference(format!(
                     "roll-over {name} must be finite and within ±π, got {v}"
-                ));
+                )));
             }
         }
         if !(self.tip_above.is_finite() && (0.0..=180.0).contains(&self.tip_above)) {
-            return Err(format!(
+            return Err(InvalidReference(format!(
                 "roll-over tip_above must be within 0–180°, got {}",
                 self.tip_above
-            ));
+            )));
         }
         if let Some((j, v)) = self
             .tip
@@ -171,15 +172,15 @@ impl RollOverConfig {
             .enumerate()
             .find(|(_, v)| !v.is_finite() || v.abs() > std::f32::consts::PI)
         {
-            return Err(format!(
+            return Err(InvalidReference(format!(
                 "roll-over tip[{j}] must be finite and within ±π, got {v}"
-            ));
+            )));
         }
         if !(self.gain.is_finite() && self.gain > 0.0 && self.gain <= 100.0) {
-            return Err(format!(
+            return Err(InvalidReference(format!(
                 "roll-over gain must be in (0, 100], got {}",
                 self.gain
-            ));
+            )));
         }
         Ok(())
     }
@@ -213,7 +214,7 @@ fn side(leg: usize) -> f32 {
 }
 
 impl RollOver {
-    pub fn new(config: RollOverConfig, robot: &sim::Robot) -> Result<Self, String> {
+    pub fn new(config: RollOverConfig, robot: &sim::Robot) -> Result<Self, InvalidReference> {
         config.validate()?;
         Ok(Self {
             config,
@@ -516,25 +517,25 @@ mod tests {
             extend_above: 130.0,
             ..Default::default()
         };
-        assert!(unordered.validate().unwrap_err().contains("bands"));
+        assert!(unordered.validate().unwrap_err().0.contains("bands"));
         let nan = RollOverConfig {
             push_hip: f32::NAN,
             ..Default::default()
         };
-        assert!(nan.validate().unwrap_err().contains("push_hip"));
+        assert!(nan.validate().unwrap_err().0.contains("push_hip"));
         let gain = RollOverConfig {
             gain: 0.0,
             ..Default::default()
         };
-        assert!(gain.validate().unwrap_err().contains("gain"));
+        assert!(gain.validate().unwrap_err().0.contains("gain"));
         let mut tip = RollOverConfig::default();
         tip.tip[4] = 4.0;
-        assert!(tip.validate().unwrap_err().contains("tip[4]"));
+        assert!(tip.validate().unwrap_err().0.contains("tip[4]"));
         let tip_above = RollOverConfig {
             tip_above: 200.0,
             ..Default::default()
         };
-        assert!(tip_above.validate().unwrap_err().contains("tip_above"));
+        assert!(tip_above.validate().unwrap_err().0.contains("tip_above"));
         let dir = std::env::temp_dir().join(format!("ars-roll-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("r.toml");

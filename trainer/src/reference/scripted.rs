@@ -1,6 +1,7 @@
 //! Scripted reference controllers written as policy networks, so that they run through the same evaluation and
 //! runtime as a trained policy: what a learned skill must beat.
 
+use crate::reference::InvalidReference;
 use agent::policy::{Activation, Controller, Layer, Mlp};
 use sim::observation::layout;
 use sim::{ACTION_DIM, NUM_JOINTS, NUM_LEGS, OBS_DIM};
@@ -56,7 +57,7 @@ impl Balance {
 
     /// Checks every gain is finite and within ±[`Self::MAX_GAIN`] and every crouch offset within
     /// ±[`Self::MAX_CROUCH`]; the message names them all.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidReference> {
         let gains = [
             self.k_roll,
             self.k_pitch,
@@ -68,21 +69,21 @@ impl Balance {
             .iter()
             .all(|k| k.is_finite() && k.abs() <= Self::MAX_GAIN)
         {
-            return Err(format!(
+            return Err(InvalidReference(format!(
                 "balance gains must be finite and within ±{}, got {self:?}",
                 Self::MAX_GAIN
-            ));
+            )));
         }
         let mut crouch = self.crouch_front.iter().chain(&self.crouch_hind);
         if crouch.all(|x| x.is_finite() && x.abs() <= Self::MAX_CROUCH) {
             Ok(())
         } else {
-            Err(format!(
+            Err(InvalidReference(format!(
                 "balance crouch_front and crouch_hind must be finite and within ±{} rad, got {:?} and {:?}",
                 Self::MAX_CROUCH,
                 self.crouch_front,
                 self.crouch_hind
-            ))
+            )))
         }
     }
 }
@@ -289,7 +290,7 @@ mod tests {
             }
             .validate()
             .unwrap_err();
-            assert!(e.contains("crouch_front"), "{e}");
+            assert!(e.0.contains("crouch_front"), "{e}");
         }
     }
 }

@@ -3,6 +3,7 @@
 //! the legs back and forth every step. The yardstick for the learnt selector (and a label it can imitate): on 200
 //! random drops it stands the robot up where the selector that PPO found alone sends every step to self-right.
 
+use crate::reference::InvalidReference;
 use agent::policy::{Controller, Scratch};
 use serde::{Deserialize, Serialize};
 use sim::observation::layout;
@@ -37,7 +38,7 @@ impl Default for TiltSwitchConfig {
 }
 
 impl TiltSwitchConfig {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidReference> {
         let ok = self.enter_deg.is_finite()
             && self.leave_deg.is_finite()
             && self.enter_deg > 0.0
@@ -46,10 +47,10 @@ impl TiltSwitchConfig {
         if ok {
             Ok(())
         } else {
-            Err(format!(
+            Err(InvalidReference(format!(
                 "tilt switch needs 0 < enter_deg <= leave_deg <= 180, got {} and {}",
                 self.enter_deg, self.leave_deg
-            ))
+            )))
         }
     }
 }
@@ -73,7 +74,7 @@ impl TiltSwitch {
         selfright: Controller,
         standup: Controller,
         config: TiltSwitchConfig,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, InvalidReference> {
         Ok(Self {
             selfright,
             standup,
@@ -125,7 +126,7 @@ struct TiltRule {
 }
 
 impl TiltRule {
-    fn new(config: TiltSwitchConfig) -> Result<Self, String> {
+    fn new(config: TiltSwitchConfig) -> Result<Self, InvalidReference> {
         config.validate()?;
         Ok(Self {
             cos_enter: config.enter_deg.to_radians().cos(),
@@ -144,7 +145,7 @@ impl TiltRule {
 }
 
 impl TiltChoiceTeacher {
-    pub fn new(config: TiltSwitchConfig) -> Result<Self, String> {
+    pub fn new(config: TiltSwitchConfig) -> Result<Self, InvalidReference> {
         Ok(Self {
             rule: TiltRule::new(config)?,
             standing_up: Vec::new(),

@@ -2,6 +2,7 @@
 //! by [`crate::ars::eval`] on the same upright drops, so that a robot nobody tuned by hand gets a warm start that keeps it
 //! on its feet. Seeded and logged: the same robot, start and seed give the same search.
 
+use crate::reference::InvalidReference;
 use std::sync::Arc;
 
 use rand::{Rng, SeedableRng};
@@ -35,9 +36,11 @@ impl Default for TuneConfig {
 }
 
 impl TuneConfig {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidReference> {
         if self.episodes == 0 {
-            return Err("tune_reference.episodes must be at least 1".into());
+            return Err(InvalidReference(
+                "tune_reference.episodes must be at least 1".into(),
+            ));
         }
         Ok(())
     }
@@ -103,7 +106,7 @@ pub fn tune_balance(
     start: Balance,
     cfg: &TuneConfig,
     mut on_step: impl FnMut(usize, &Candidate, &Candidate),
-) -> Result<TuneRecord, String> {
+) -> Result<TuneRecord, InvalidReference> {
     cfg.validate()?;
     start.validate()?;
     let eval = EvalConfig {
