@@ -189,7 +189,7 @@ impl Client {
                 } if offset == have => (data, sha256),
                 other => return Err(ClientError::Protocol(format!("unexpected reply {other:?}"))),
             };
-            let data = b64_decode(&data).map_err(ClientError::Decode)?;
+            let data = b64_decode(&data).map_err(|e| ClientError::Decode(e.to_string()))?;
             if data.is_empty() || sha256_hex(&data) != sum {
                 return Err(ClientError::Checksum(format!("chunk at {have} of {name}")));
             }

@@ -174,7 +174,7 @@ fn execute(sh: &Shared, req: &PolicyRequest) -> PolicyResult {
             }
             let chunk = match b64_decode(data) {
                 Ok(c) => c,
-                Err(reason) => return refused(RefusalCode::InvalidArgument, reason),
+                Err(e) => return refused(RefusalCode::InvalidArgument, e.to_string()),
             };
             if chunk.is_empty() || chunk.len() > MAX_CHUNK_BYTES {
                 return refused(

@@ -20,10 +20,13 @@ pub fn b64_encode(bytes: &[u8]) -> String {
     base64::engine::general_purpose::STANDARD.encode(bytes)
 }
 
-pub fn b64_decode(text: &str) -> Result<Vec<u8>, String> {
-    base64::engine::general_purpose::STANDARD
-        .decode(text)
-        .map_err(|e| format!("chunk data is not base64: {e}"))
+/// Chunk data that is not standard base64.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("chunk data is not base64: {0}")]
+pub struct NotBase64(#[from] base64::DecodeError);
+
+pub fn b64_decode(text: &str) -> Result<Vec<u8>, NotBase64> {
+    Ok(base64::engine::general_purpose::STANDARD.decode(text)?)
 }
 
 /// A detached ed25519 signature over the whole policy file (see `policy::signature`), as it travels in `begin`.
