@@ -1,6 +1,11 @@
-//! Evaluation of a policy in the agent's own runtime (`agent::policy::Controller`): success rate (base above the
-//! success height within 5 s of the start, held for 0.5 s, counted from the first touchdown), time to recover, and the smoothness measures of the
-//! paper's Table 4 — σ of the action rate a_t − a_{t−1} and of the joint acceleration, overall and per joint.
+//! Evaluation of a policy in the agent's own runtime (`agent::policy::Controller`): success rate, time to recover,
+//! and the smoothness measures of the paper's Table 4 — σ of the action rate a_t − a_{t−1} and of the joint
+//! acceleration, overall and per joint.
+//!
+//! Success is the paper's "within 5 s of the starting fall recovery" read strictly: the clock starts when the robot
+//! is released, so the fall is part of the 5 s; the base must rise above the success height after the first
+//! touchdown (a drop starts above it) at most 5 s after release and stay there for 0.5 s. An episode is therefore
+//! 5.5 s long, and the time to recover is counted from release too. Sensor noise is on, as in training.
 
 use crate::act::Act;
 use rayon::prelude::*;
@@ -135,6 +140,17 @@ pub struct EvalReport {
     /// Share of episodes that recovered and were down again at the end: the robot stood, then fell.
     #[serde(default)]
     pub fell_after_recovery_rate: f64,
+    /// Where the robot stands at the end of the episodes that end up: base height (m), beside
+    /// [`standing_height`](Self::standing_height).
+    #[serde(default)]
+    pub final_height: Summary,
+    /// The robot's standing height under PD (m): what a recovery that ends in the standing posture reaches.
+    #[serde(default)]
+    pub standing_height: f64,
+    /// Root-mean-square distance of q from the standing posture over the joints (rad) at the end of the episodes
+    /// that end up: 0 is the standing posture, a crouched or splayed stance is larger.
+    #[serde(default)]
+    pub final_posture_rms: Summary,
 }
 
 /// The largest tilt of the base's up axis from vertical (rad) that counts as feet-down: 30°.
@@ -197,6 +213,9 @@ struct Episode {
     ended_feet_down: bool,
     /// The base's tilt from upright at the end (rad).
     end_tilt: f32,
+    end_height: f32,
+    /// RMS of q − the standing posture at the end (rad).
+    end_posture_rms: f32,
     hip_exceeded: u64,
     leg_steps: u64,
     action_rate: Moments,
@@ -278,6 +297,16 @@ fn run_episode<A: Act>(
         ended_up,
         ended_feet_down,
         end_tilt: (-env.state().projected_gravity[2]).clamp(-1.0, 1.0).acos(),
+        end_height: env.state().height,
+        end_posture_rms: (env
+            .state()
+            .q
+            .iter()
+            .zip(robot.standing())
+            .map(|(q, s)| (q - s) * (q - s))
+            .sum::<f32>()
+            / NUM_JOINTS as f32)
+            .sqrt(),
         hip_exceeded,
         leg_steps,
         action_rate,
@@ -289,7 +318,8 @@ fn run_episode<A: Act>(
 pub fn evaluate<A: Act>(controller: &A, robot: Arc<Robot>, cfg: &EvalConfig) -> EvalReport {
     let one_hot = |k: InitKind| if cfg.init == k { 1.0 } else { 0.0 };
     let env_cfg = Arc::new(EnvConfig {
-        episode_length: cfg.window + cfg.hold + 1.0,
+        // The loop below runs window + hold; the environment's own time limit is the same, so nothing is cut.
+        episode_length: cfg.window + cfg.hold,
         terrain: cfg.terrain.clone(),
         init: InitConfig {
             p_random_drop: one_hot(InitKind::RandomDrop),
@@ -322,6 +352,7 @@ pub fn evaluate<A: Act>(controller: &A, robot: Arc<Robot>, cfg: &EvalConfig) -> 
         .fold((Moments::default(), Moments::default()), |(a, q), e| {
             (a.merge(e.action_rate), q.merge(e.qdd))
         });
+    let up: Vec<&Episode> = episodes.iter().filter(|e| e.ended_up).collect();
     EvalReport {
         config: cfg.clone(),
         successes,
@@ -338,6 +369,9 @@ pub fn evaluate<A: Act>(controller: &A, robot: Arc<Robot>, cfg: &EvalConfig) -> 
         on_side_rate: share(&|e| (FEET_DOWN_TILT..ON_BACK_TILT).contains(&e.end_tilt)),
         on_back_rate: share(&|e| e.end_tilt >= ON_BACK_TILT),
         fell_after_recovery_rate: share(&|e| e.recovered_at.is_some() && !e.ended_up),
+        final_height: Summary::of(up.iter().map(|e| f64::from(e.end_height)).collect()),
+        standing_height: f64::from(robot.pd_standing_height()),
+        final_posture_rms: Summary::of(up.iter().map(|e| f64::from(e.end_posture_rms)).collect()),
     }
 }
 
@@ -354,6 +388,7 @@ impl EvalReport {
              feet-down at the end {:.1} %\n\
              on side / back at the end {:.1} / {:.1} %\n\
              stood, then fell     {:.1} %\n\
+             final height (up)    p50 {:.3} m (standing {:.3} m), posture RMS p50 {:.3} rad\n\
              σ action rate        {:.4}\n\
              σ joint accel        {:.2} rad/s²\n\
              hip limit exceeded   {:.2} % of leg-steps\n",
@@ -373,6 +408,9 @@ impl EvalReport {
             100.0 * self.on_side_rate,
             100.0 * self.on_back_rate,
             100.0 * self.fell_after_recovery_rate,
+            self.final_height.p50,
+            self.standing_height,
+            self.final_posture_rms.p50,
             self.sigma_action_rate,
             self.sigma_joint_acceleration,
             100.0 * self.hip_limit_exceeded
@@ -405,6 +443,14 @@ mod tests {
         assert_eq!(good.on_side_rate + good.on_back_rate, 0.0);
         assert_eq!(good.fell_after_recovery_rate, 0.0);
         assert!(good.time_to_recover_s.p90 < 0.1);
+        // The tracker holds the standing posture: it ends at the standing height, q within the PD sag of it.
+        assert_eq!(good.final_height.n, 6);
+        assert!(
+            (good.final_height.p50 - good.standing_height).abs() < 0.02,
+            "{}",
+            good.table()
+        );
+        assert!(good.final_posture_rms.p90 < 0.1, "{}", good.table());
         // A hard sideways kick knocks the stiff posture tracker over: it ends down.
         let kicked = evaluate(
             &crate::reference::scripted::pose_tracker("stand", robot.standing(), 10.0),
@@ -435,6 +481,7 @@ mod tests {
         let bad = evaluate(&crate::reference::scripted::limp(), robot, &drops);
         assert_eq!(bad.successes, 0, "{}", bad.table());
         assert_eq!(bad.end_up_rate, 0.0);
+        assert_eq!(bad.final_height.n, 0, "no episode ends up");
         // Limp, only the servos' damping acts: it overloads the hip motor at most at an impact.
         assert!(bad.hip_limit_exceeded < 0.005, "{}", bad.hip_limit_exceeded);
         assert_eq!(

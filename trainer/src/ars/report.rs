@@ -377,7 +377,8 @@ fn final_up_rate(run: &Path) -> Option<f64> {
 pub fn markdown(r: &Report) -> String {
     let mut s = format!(
         "# ARS evaluation\n\n{} random drops (inverted included) per policy and seed; success = base above {:.2} m \
-         within 5 s, held 0.5 s. Paper (Table 4) beside ours.\n\n\
+         after the first touchdown, at most 5 s after release (the fall included), held 0.5 s; sensor noise on, \
+         as in training. Paper (Table 4) beside ours.\n\n\
          | policy | success % (ours) | paper | µs/inference (ours) | paper | σ action rate | paper | σ joint acc | paper |\n\
          |---|---|---|---|---|---|---|---|---|\n",
         r.episodes, r.success_height
@@ -413,6 +414,34 @@ pub fn markdown(r: &Report) -> String {
                 "| {} | {:.1} ± {:.1} | {success:.1} ± {spread:.1} | {:.3} | {ar:.3} | {:.2} | {qdd:.2} |\n",
                 row.policy, row.success_mean, row.success_std, row.sigma_action_rate, row.sigma_joint_acceleration
             );
+        }
+    }
+    if let Some(standing) = r
+        .table
+        .iter()
+        .flat_map(|row| &row.evals)
+        .find(|e| e.final_height.n > 0)
+        .map(|e| e.standing_height)
+    {
+        s += &format!(
+            "\n## Where the recovered robot stands\n\nMedian over the episodes that end up, mean over runs; the \
+             robot stands at {standing:.3} m under PD in its standing posture.\n\n\
+             | policy | final base height (m) | RMS of q − standing posture (rad) |\n|---|---|---|\n"
+        );
+        for row in &r.table {
+            let runs: Vec<&EvalReport> =
+                row.evals.iter().filter(|e| e.final_height.n > 0).collect();
+            let mean = |f: &dyn Fn(&EvalReport) -> f64| {
+                mean_std(&runs.iter().map(|e| f(e)).collect::<Vec<_>>()).0
+            };
+            if !runs.is_empty() {
+                s += &format!(
+                    "| {} | {:.3} | {:.3} |\n",
+                    row.policy,
+                    mean(&|e| e.final_height.p50),
+                    mean(&|e| e.final_posture_rms.p50)
+                );
+            }
         }
     }
     s += &format!(
