@@ -2,6 +2,13 @@
 //!
 //! Torques are explicit (computed here, applied as generalised forces), so the applied torque is exactly
 //! `clip(kp·(q_des − q) − kd·q̇)` and readable every physics step; rapier's implicit motors would hide it.
+//!
+//! Two models of where the clip happens ([`ActuatorModel`]): `ideal` clips every joint's torque to that joint's
+//! limit, as Isaac Gym does; `motor` clips in the motors' space, for drives whose motors do not map one to one onto
+//! the joints (a knee driven from a motor on the hip, so the hip motor gives τ_hip − τ_knee): the joint torques are
+//! mapped to motor torques by the robot's torque map T, each motor's torque is clipped to its own limit and
+//! torque–speed envelope at its own speed (ω = T⁻ᵀ q̇, the same power through both), and the result is mapped back
+//! (τ = T⁻¹ τ_motor). On such a drive a demand over the hip motor's limit is lost torque, not only an event.
 
 use crate::error::InvalidConfig;
 use crate::robot::{NUM_JOINTS, NUM_LEGS};
@@ -49,6 +56,39 @@ impl From<PerJoint> for RawPerJoint {
     }
 }
 
+/// Where the servo's torque is clipped: see the module documentation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ActuatorModel {
+    /// Every joint is clipped to its own limit.
+    Ideal,
+    /// Torques are clipped per motor through the torque map.
+    Motor,
+}
+
+impl ActuatorModel {
+    /// The name the TOML and the command lines use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ideal => "ideal",
+            Self::Motor => "motor",
+        }
+    }
+}
+
+impl std::str::FromStr for ActuatorModel {
+    type Err = InvalidConfig;
+    fn from_str(s: &str) -> Result<Self, InvalidConfig> {
+        match s {
+            "ideal" => Ok(Self::Ideal),
+            "motor" => Ok(Self::Motor),
+            other => Err(InvalidConfig(format!(
+                "actuator model must be `ideal` or `motor`, got {other:?}"
+            ))),
+        }
+    }
+}
+
 /// The robot's TOML `[actuators]` table: what the URDF cannot say about the drives.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -76,6 +116,9 @@ pub struct ActuatorConfig {
     /// Peak torque of the hip motor in motor space (N·m); the hip joint's torque limit when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hip_torque_limit: Option<f32>,
+    /// `ideal` or `motor`; absent: `motor` when there is a torque map, `ideal` otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<ActuatorModel>,
 }
 
 /// The joint actuators of a robot, resolved from its TOML and URDF: gains shared by all joints, limits per joint.
@@ -92,6 +135,43 @@ pub struct Actuators {
     pub damping: f32,
     pub torque_map: Option<[[f32; 3]; 3]>,
     pub hip_torque_limit: f32,
+    pub model: ActuatorModel,
+    /// T⁻¹ and T⁻ᵀ of the torque map (motor torques to joint torques, joint speeds to motor speeds); present
+    /// exactly when the map is invertible.
+    motor_space: Option<MotorSpace>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct MotorSpace {
+    inverse: [[f32; 3]; 3],
+    inverse_transpose: [[f32; 3]; 3],
+}
+
+fn mul(m: &[[f32; 3]; 3], v: [f32; 3]) -> [f32; 3] {
+    [0, 1, 2].map(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
+}
+
+/// The inverse of a 3×3 matrix by cofactors; none when it is (numerically) singular.
+fn invert(m: &[[f32; 3]; 3]) -> Option<[[f32; 3]; 3]> {
+    let c = |r: usize, k: usize| {
+        let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
+        let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
+        m[r1][k1] * m[r2][k2] - m[r1][k2] * m[r2][k1]
+    };
+    let det = m[0][0] * c(0, 0) + m[0][1] * c(0, 1) + m[0][2] * c(0, 2);
+    let scale = m.iter().flatten().fold(0.0f32, |a, v| a.max(v.abs()));
+    // The map is validated finite, so det is too.
+    if det.abs() <= 1e-6 * scale.powi(3) {
+        return None;
+    }
+    // inverse = adjugate / det, the adjugate being the transposed cofactor matrix.
+    Some(std::array::from_fn(|r| {
+        std::array::from_fn(|k| c(k, r) / det)
+    }))
+}
+
+fn transpose(m: &[[f32; 3]; 3]) -> [[f32; 3]; 3] {
+    std::array::from_fn(|r| std::array::from_fn(|k| m[k][r]))
 }
 
 /// kd / kp when the TOML gives no kd (s): legged_gym's ratio for the A1 and ANYmal (0.5 / 20, 2 / 80).
@@ -142,7 +222,12 @@ impl ActuatorConfig {
             "velocity",
         )?;
         let kp = self.kp.unwrap_or_else(|| default_kp(&torque_limit));
-        let act = Actuators {
+        let model = self.model.unwrap_or(if self.torque_map.is_some() {
+            ActuatorModel::Motor
+        } else {
+            ActuatorModel::Ideal
+        });
+        let mut act = Actuators {
             kp,
             kd: self.kd.unwrap_or(kp * DEFAULT_KD_PER_KP),
             torque_limit,
@@ -152,13 +237,56 @@ impl ActuatorConfig {
             damping: self.damping,
             torque_map: self.torque_map,
             hip_torque_limit: self.hip_torque_limit.unwrap_or(torque_limit[1]),
+            model: ActuatorModel::Ideal,
+            motor_space: self.torque_map.as_ref().and_then(|t| {
+                invert(t).map(|inverse| MotorSpace {
+                    inverse,
+                    inverse_transpose: transpose(&inverse),
+                })
+            }),
         };
         act.validate()?;
+        act.set_model(model)?;
         Ok(act)
     }
 }
 
 impl Actuators {
+    /// Joint-space actuators without a torque map (tests, scripted robots).
+    pub fn joint_space(
+        kp: f32,
+        kd: f32,
+        torque_limit: [f32; NUM_JOINTS],
+        velocity_limit: [f32; NUM_JOINTS],
+    ) -> Self {
+        Self {
+            kp,
+            kd,
+            torque_limit,
+            velocity_limit,
+            torque_speed_knee: 0.0,
+            armature: 0.0,
+            damping: 0.0,
+            torque_map: None,
+            hip_torque_limit: torque_limit[1],
+            model: ActuatorModel::Ideal,
+            motor_space: None,
+        }
+    }
+
+    /// Switches where the torque is clipped; `motor` needs an invertible torque map.
+    pub fn set_model(&mut self, model: ActuatorModel) -> Result<(), InvalidConfig> {
+        if model == ActuatorModel::Motor && self.motor_space.is_none() {
+            return Err(InvalidConfig(match self.torque_map {
+                None => "actuators.model = \"motor\" needs an actuators.torque_map".to_string(),
+                Some(_) => "actuators.torque_map is singular: it cannot be the motor model's map"
+                    .to_string(),
+            }));
+        }
+        self.model = model;
+        Ok(())
+    }
+
     /// Checks the ranges; returns a description of the first bad value.
     pub fn validate(&self) -> Result<(), InvalidConfig> {
         let positive = [("kp", self.kp), ("hip_torque_limit", self.hip_torque_limit)];
@@ -214,7 +342,12 @@ impl Actuators {
     /// The largest torque magnitude joint `j`'s motor can give in the direction of `tau` at speed `qd`.
     #[inline]
     pub fn available_torque(&self, j: usize, tau: f32, qd: f32) -> f32 {
-        let (peak, vmax) = (self.torque_limit[j], self.velocity_limit[j]);
+        self.envelope(self.torque_limit[j], self.velocity_limit[j], tau, qd)
+    }
+
+    /// The torque–speed envelope of a motor with peak torque `peak` and speed limit `vmax`.
+    #[inline]
+    fn envelope(&self, peak: f32, vmax: f32, tau: f32, qd: f32) -> f32 {
         let knee = self.torque_speed_knee * vmax;
         // Braking (torque against the motion) is never reduced: the motor can always resist.
         if tau * qd <= 0.0 || qd.abs() <= knee {
@@ -230,6 +363,71 @@ impl Actuators {
         let raw = self.kp * (q_des - q) - self.kd * qd;
         let lim = self.available_torque(j, raw, qd);
         raw.clamp(-lim, lim)
+    }
+
+    /// The torques of leg `leg`'s (scap, hip, knee) servos for position targets, under the actuator model, and
+    /// whether the leg's hip motor was asked for more than its peak torque (the paper's hip-torque-limit event:
+    /// in `ideal`, the joint-clipped torques through the map; in `motor`, the demand before the motor clips it).
+    #[inline]
+    pub fn leg_torques(
+        &self,
+        leg: usize,
+        q_des: [f32; 3],
+        q: [f32; 3],
+        qd: [f32; 3],
+    ) -> ([f32; 3], bool) {
+        let j0 = 3 * leg;
+        match (self.model, &self.motor_space, &self.torque_map) {
+            (ActuatorModel::Motor, Some(space), Some(t)) => {
+                let raw: [f32; 3] =
+                    std::array::from_fn(|i| self.kp * (q_des[i] - q[i]) - self.kd * qd[i]);
+                let demand = mul(t, raw);
+                let speed = mul(&space.inverse_transpose, qd);
+                let clipped: [f32; 3] = std::array::from_fn(|r| {
+                    let peak = if r == 1 {
+                        self.hip_torque_limit
+                    } else {
+                        self.torque_limit[j0 + r]
+                    };
+                    let lim = self.envelope(peak, self.velocity_limit[j0 + r], demand[r], speed[r]);
+                    demand[r].clamp(-lim, lim)
+                });
+                (
+                    mul(&space.inverse, clipped),
+                    demand[1].abs() > self.hip_torque_limit,
+                )
+            }
+            _ => {
+                let tau: [f32; 3] =
+                    std::array::from_fn(|i| self.torque(j0 + i, q_des[i], q[i], qd[i]));
+                let over = self.torque_map.is_some()
+                    && self.real_torques(tau)[1].abs() > self.hip_torque_limit;
+                (tau, over)
+            }
+        }
+    }
+
+    /// What the model clips, per joint index: the joint torques in `ideal`, the motor torques of each leg (through
+    /// the torque map) in `motor`; each stays within [`clip_limits`](Self::clip_limits).
+    pub fn clipped_torques(&self, tau: &[f32; NUM_JOINTS]) -> [f32; NUM_JOINTS] {
+        if self.model == ActuatorModel::Ideal {
+            return *tau;
+        }
+        let mut out = *tau;
+        for leg in 0..NUM_LEGS {
+            let m = self.real_torques([tau[3 * leg], tau[3 * leg + 1], tau[3 * leg + 2]]);
+            out[3 * leg..3 * leg + 3].copy_from_slice(&m);
+        }
+        out
+    }
+
+    /// The peak of each of [`clipped_torques`](Self::clipped_torques): the joint limits, with the hip motor's own in
+    /// `motor`.
+    pub fn clip_limits(&self) -> [f32; NUM_JOINTS] {
+        std::array::from_fn(|j| match self.model {
+            ActuatorModel::Motor if j % 3 == 1 => self.hip_torque_limit,
+            _ => self.torque_limit[j],
+        })
     }
 
     /// The largest peak torque of any joint (N·m): a scale for plots and penalties.
@@ -276,9 +474,96 @@ mod tests {
             torque_speed_knee: 0.6,
             armature: 0.02,
             damping: 0.1,
-            torque_map: Some([[1.0, 0.0, 0.0], [0.0, 1.0, -1.0], [0.0, 0.0, 1.0]]),
+            torque_map: Some(PARALLEL),
             hip_torque_limit: 89.8,
+            model: ActuatorModel::Ideal,
+            motor_space: None,
         }
+    }
+
+    const PARALLEL: [[f32; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, -1.0], [0.0, 0.0, 1.0]];
+
+    fn motor() -> Actuators {
+        let inverse = invert(&PARALLEL).unwrap();
+        let mut a = Actuators {
+            motor_space: Some(MotorSpace {
+                inverse,
+                inverse_transpose: transpose(&inverse),
+            }),
+            ..act()
+        };
+        a.set_model(ActuatorModel::Motor).unwrap();
+        a
+    }
+
+    #[test]
+    fn inverse_of_the_parallel_map() {
+        // τ_hip,motor = τ_hip − τ_knee, so τ_hip = τ_hip,motor + τ_knee.
+        let inv = invert(&PARALLEL).unwrap();
+        assert_eq!(inv, [[1.0, 0.0, 0.0], [0.0, 1.0, 1.0], [0.0, 0.0, 1.0]]);
+        assert!(invert(&[[1.0, 0.0, 0.0], [0.0, 1.0, -1.0], [0.0, 1.0, -1.0]]).is_none());
+        let m = [[2.0, 1.0, 0.0], [0.5, 3.0, -1.0], [0.0, 1.0, 4.0]];
+        let i = invert(&m).unwrap();
+        for r in 0..3 {
+            let row = mul(&m, [i[0][r], i[1][r], i[2][r]]);
+            for (k, v) in row.iter().enumerate() {
+                assert!(
+                    (v - if k == r { 1.0 } else { 0.0 }).abs() < 1e-5,
+                    "{m:?} · {i:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_motor_model_clips_the_hip_motor_not_the_hip_joint() {
+        let (ideal, motor) = (act(), motor());
+        // Hip asked for 80 N·m, knee for −40: each joint is within its 89.8, but the hip motor must give 120.
+        let q_des = [0.0, 0.4, -0.2];
+        let (tau, over) = ideal.leg_torques(0, q_des, [0.0; 3], [0.0; 3]);
+        assert_eq!(tau, [0.0, 80.0, -40.0]);
+        assert!(over, "the ideal model only reports the overload");
+        let (tau, over) = motor.leg_torques(0, q_des, [0.0; 3], [0.0; 3]);
+        assert!(over);
+        // The hip motor gives its 89.8; the knee motor its 40, so the hip joint gets 89.8 − 40 = 49.8.
+        assert!((tau[1] - 49.8).abs() < 1e-4, "{tau:?}");
+        assert!((tau[2] + 40.0).abs() < 1e-4, "{tau:?}");
+        assert!((motor.real_torques(tau)[1] - 89.8).abs() < 1e-4);
+        // Within every motor's limit the two models agree.
+        let small = [0.05, 0.1, 0.1];
+        let qd = [0.5, -1.0, 2.0];
+        let (a, over_a) = ideal.leg_torques(1, small, [0.0; 3], qd);
+        let (b, over_b) = motor.leg_torques(1, small, [0.0; 3], qd);
+        assert!(!over_a && !over_b);
+        for i in 0..3 {
+            assert!((a[i] - b[i]).abs() < 1e-4, "{a:?} vs {b:?}");
+        }
+    }
+
+    #[test]
+    fn each_motor_has_its_envelope_at_its_own_speed() {
+        let motor = motor();
+        // Hip and knee joints turning at +4 and +4 rad/s: the knee motor turns at q̇_hip + q̇_knee = 8 rad/s,
+        // half-way between the envelope's knee (6) and the limit (10), so it drives with half its peak.
+        let (tau, _) = motor.leg_torques(0, [0.0, 0.0, 1.0], [0.0; 3], [0.0, 4.0, 4.0]);
+        let knee_motor = motor.real_torques(tau)[2];
+        assert!((knee_motor - 44.9).abs() < 1e-3, "{tau:?}");
+    }
+
+    #[test]
+    fn the_motor_model_needs_an_invertible_map() {
+        let mut direct = Actuators::joint_space(100.0, 1.0, [10.0; NUM_JOINTS], [10.0; NUM_JOINTS]);
+        let e = direct.set_model(ActuatorModel::Motor).unwrap_err();
+        assert!(e.0.contains("torque_map"), "{e}");
+        assert_eq!(
+            "motor".parse::<ActuatorModel>().unwrap(),
+            ActuatorModel::Motor
+        );
+        assert!("servo"
+            .parse::<ActuatorModel>()
+            .unwrap_err()
+            .0
+            .contains("servo"));
     }
 
     #[test]

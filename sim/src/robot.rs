@@ -447,6 +447,13 @@ impl Robot {
         &self.actuators
     }
 
+    /// The same robot with its torques clipped by `model` instead of its TOML's (`--actuators`); `motor` needs an
+    /// invertible torque map.
+    pub fn with_actuator_model(mut self, model: crate::pd::ActuatorModel) -> crate::Result<Self> {
+        self.actuators.set_model(model)?;
+        Ok(self)
+    }
+
     pub fn standing(&self) -> &[f32; NUM_JOINTS] {
         &self.config.postures.standing
     }

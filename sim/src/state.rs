@@ -23,6 +23,10 @@ pub struct RobotState {
     pub qd: [f32; NUM_JOINTS],
     pub qdd: [f32; NUM_JOINTS],
     pub tau: [f32; NUM_JOINTS],
+    /// Legs whose hip motor was asked for more than its peak torque in that step (the paper's hip-torque-limit
+    /// event; always 0 on a robot whose every joint is its own motor). See [`crate::pd::Actuators::leg_torques`].
+    #[serde(default)]
+    pub hip_overloads: u32,
     /// Base height above the terrain directly under the base (m).
     pub height: f32,
     /// Per-foot contact with the terrain, legs FL, FR, HL, HR.

@@ -132,6 +132,8 @@ pub struct World {
     bodies: Vec<RigidBodyHandle>,
     q_des: [f32; NUM_JOINTS],
     tau: [f32; NUM_JOINTS],
+    /// Legs whose hip motor was asked for more than its peak in the last step.
+    hip_overloads: u32,
     qd_prev: [f32; NUM_JOINTS],
     qdd: [f32; NUM_JOINTS],
     force: Option<ActiveForce>,
@@ -264,6 +266,7 @@ impl World {
             bodies,
             q_des: *q,
             tau: [0.0; NUM_JOINTS],
+            hip_overloads: 0,
             qd_prev: [0.0; NUM_JOINTS],
             qdd: [0.0; NUM_JOINTS],
             force: None,
@@ -329,13 +332,17 @@ impl World {
     pub fn step(&mut self) -> Result<(), Fault> {
         let (q, qd) = self.joints();
         let act = self.robot.actuators();
-        for j in 0..NUM_JOINTS {
-            self.tau[j] = act.torque(j, self.q_des[j], q[j], qd[j]);
-            if !self.tau[j].is_finite() {
-                // A non-finite target must never reach the physics.
-                self.tau = [0.0; NUM_JOINTS];
-                return Err(Fault::NonFinite);
-            }
+        self.hip_overloads = 0;
+        for leg in 0..NUM_LEGS {
+            let at = |v: &[f32; NUM_JOINTS]| [v[3 * leg], v[3 * leg + 1], v[3 * leg + 2]];
+            let (tau, over) = act.leg_torques(leg, at(&self.q_des), at(&q), at(&qd));
+            self.tau[3 * leg..3 * leg + 3].copy_from_slice(&tau);
+            self.hip_overloads += u32::from(over);
+        }
+        if self.tau.iter().any(|t| !t.is_finite()) {
+            // A non-finite target must never reach the physics.
+            self.tau = [0.0; NUM_JOINTS];
+            return Err(Fault::NonFinite);
         }
         // The torque is the joint's generalised force (on its free axis, AngX), applied exactly to that DoF. It
         // touches no rigid body, so rapier has no user change to process and its kinematics stay current.
@@ -439,6 +446,7 @@ impl World {
             qd,
             qdd: self.qdd,
             tau: self.tau,
+            hip_overloads: self.hip_overloads,
             height: p.z - self.terrain.height_at(p.x, p.y),
             foot_contact,
             terrain_contacts,

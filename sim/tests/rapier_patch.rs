@@ -48,7 +48,13 @@ fn rapier_setup() -> (Terrain, PhysicsParams) {
 
 /// Drops the robot upside down from 0.7 m and drives it with fresh random targets every 0.25 s for `steps` steps.
 fn run(steps: usize, (terrain, physics): (Terrain, PhysicsParams)) -> Final {
-    let robot = Arc::new(Robot::aidin8().unwrap());
+    // The pinned trajectories were recorded with every joint clipped on its own; they pin the physics, not the drive.
+    let robot = Arc::new(
+        Robot::aidin8()
+            .unwrap()
+            .with_actuator_model(sim::pd::ActuatorModel::Ideal)
+            .unwrap(),
+    );
     let standing = *robot.standing();
     let mut w = World::new(
         robot,

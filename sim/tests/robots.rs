@@ -1,6 +1,7 @@
 //! Every shipped robot, published URDFs included, loads as described and passes the fidelity checks: it stands under
 //! PD and comes to rest after an inverted drop.
 
+use sim::pd::ActuatorModel;
 use sim::{
     BodyParams, OverlappingShapes, PhysicsParams, Pose, Robot, Rotation, Terrain, Vector, World,
     NUM_JOINTS,
@@ -95,6 +96,58 @@ fn every_robot_dropped_inverted_comes_to_rest() {
     }
 }
 
+/// A hip and knee driven against each other (hip forward, knee back) ask the hip motor of the parallel drive for
+/// τ_hip − τ_knee: the `motor` model holds that motor at its peak, the `ideal` one lets it through and counts it.
+#[test]
+fn the_motor_model_holds_the_hip_motor_at_its_peak() {
+    let aidin8 = load("aidin8");
+    // Its TOML keeps the model its policies were trained with.
+    assert_eq!(aidin8.actuators().model, ActuatorModel::Ideal);
+    let limit = aidin8.actuators().hip_torque_limit;
+    let up = Pose::from_parts(Vector::new(0.0, 0.0, 1.0), Rotation::IDENTITY);
+    let hip_motor = |model| {
+        let robot = Arc::new(aidin8.clone().with_actuator_model(model).unwrap());
+        let mut w = world(&robot, up);
+        let mut q_des = *robot.standing();
+        for leg in 0..4 {
+            q_des[3 * leg + 1] += 0.45;
+            q_des[3 * leg + 2] -= 0.45;
+        }
+        w.set_targets(&q_des);
+        w.step().unwrap();
+        let s = w.state();
+        let motor = robot
+            .actuators()
+            .real_torques([s.tau[0], s.tau[1], s.tau[2]]);
+        (motor[1].abs(), s.hip_overloads)
+    };
+    let (ideal, ideal_over) = hip_motor(ActuatorModel::Ideal);
+    let (motor, motor_over) = hip_motor(ActuatorModel::Motor);
+    assert!(ideal > 1.5 * limit, "ideal: {ideal} N·m");
+    assert!((motor - limit).abs() < 1e-3 * limit, "motor: {motor} N·m");
+    assert_eq!((ideal_over, motor_over), (4, 4));
+    assert!(load("a1")
+        .with_actuator_model(ActuatorModel::Motor)
+        .is_err());
+    // Without `model`, a torque map means the motor model; a singular map cannot be one.
+    let with_map = |t: &str| {
+        let dir = Robot::shipped_dir();
+        let toml_text = std::fs::read_to_string(dir.join("a1.toml"))
+            .unwrap()
+            .replace("[actuators]", &format!("[actuators]\ntorque_map = {t}"));
+        let config: sim::robot::RobotConfig = toml::from_str(&toml_text).unwrap();
+        let urdf = std::fs::read_to_string(dir.join("a1/a1.urdf")).unwrap();
+        Robot::from_parts(config, &urdf, Path::new("a1.urdf"))
+    };
+    let mapped = with_map("[[1.0, 0.0, 0.0], [0.0, 1.0, -1.0], [0.0, 0.0, 1.0]]").unwrap();
+    assert_eq!(mapped.actuators().model, ActuatorModel::Motor);
+    let e = with_map("[[1.0, 0.0, 0.0], [0.0, 1.0, -1.0], [0.0, 1.0, -1.0]]")
+        .err()
+        .expect("a singular map cannot be the motor model's")
+        .to_string();
+    assert!(e.contains("singular"), "{e}");
+}
+
 #[test]
 fn published_urdfs_load_as_vendors_write_them() {
     let a1 = load("a1");
@@ -109,8 +162,9 @@ fn published_urdfs_load_as_vendors_write_them() {
     assert_eq!(act.velocity_limit[4], 28.6);
     // The TOML gives no gains: kp puts the 55 N·m within the policy's 0.5 rad reach, kd = kp / 40.
     assert_eq!((act.kp, act.kd), (110.0, 2.75));
-    // No torque map: no hip motor to overload.
+    // No torque map: no hip motor to overload, every joint clipped on its own.
     assert_eq!(act.hip_overloads(&[1e3; NUM_JOINTS]), 0);
+    assert_eq!(act.model, ActuatorModel::Ideal);
     // The success height derives from how the robot stands.
     assert!((a1.success_height() - 0.9 * a1.pd_standing_height()).abs() < 1e-6);
 

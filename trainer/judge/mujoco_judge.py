@@ -225,6 +225,9 @@ def main():
     ap.add_argument("--cone", choices=["elliptic", "pyramidal"], default="elliptic", help="MuJoCo friction cone")
     ap.add_argument("--impratio", type=float, default=1.0, help="MuJoCo frictional-to-normal impedance ratio")
     ap.add_argument("--no-noise", action="store_true", help="evaluate without sensor noise")
+    ap.add_argument("--actuators", choices=["ideal", "motor"], default=None,
+                    help="where torques are clipped (sim::pd::ActuatorModel); default: the TOML's actuators.model, "
+                         "else motor with a torque map, ideal without")
     a = ap.parse_args()
     if a.episodes < 1 or not (a.friction > 0) or a.noslip < 0 or not (a.impratio >= 1):
         fail("--episodes must be >= 1, --friction > 0, --noslip >= 0 and --impratio >= 1")
@@ -244,13 +247,36 @@ def main():
     # The height it stands at under PD, for the default success height.
     d = mujoco.MjData(m)
 
+    torque_map = act_cfg.get("torque_map")
+    model = a.actuators or act_cfg.get("model") or ("motor" if torque_map else "ideal")
+    if model == "motor":
+        if not torque_map:
+            fail("--actuators motor needs an actuators.torque_map in the robot's TOML")
+        T = np.array(torque_map, dtype=float)
+        if abs(np.linalg.det(T)) < 1e-6 * np.abs(T).max() ** 3:
+            fail("actuators.torque_map is singular: it cannot be the motor model's map")
+        T_inv = np.linalg.inv(T)
+        # Per motor (scap, hip, knee of each leg): the joint's limits, the hip motor's own peak.
+        motor_lim = tau_lim.copy()
+        motor_lim[1::3] = act_cfg.get("hip_torque_limit", tau_lim[1])
+
+    def clip(raw, speed, peak, vmax):
+        fast = (raw * speed > 0) & (np.abs(speed) > knee * vmax)
+        avail = np.where(fast, peak * np.clip((vmax - np.abs(speed)) / (vmax - knee * vmax), 0, 1), peak)
+        return np.clip(raw, -avail, avail)
+
     def pd(q_des):
         q, qd = d.qpos[qadr], d.qvel[dadr]
         raw = kp * (q_des - q) - kd * qd
-        fast = (raw * qd > 0) & (np.abs(qd) > knee * vel_lim)
-        avail = np.where(fast, tau_lim * np.clip((vel_lim - np.abs(qd)) / (vel_lim - knee * vel_lim), 0, 1), tau_lim)
+        if model == "motor":
+            # sim::pd::Actuators::leg_torques: clip in motor space (tau_m = T tau, omega_m = T^-T qd), map back.
+            demand = (raw.reshape(4, 3) @ T.T).reshape(12)
+            speed = (qd.reshape(4, 3) @ T_inv).reshape(12)
+            tau = (clip(demand, speed, motor_lim, vel_lim).reshape(4, 3) @ T_inv.T).reshape(12)
+        else:
+            tau = clip(raw, qd, tau_lim, vel_lim)
         d.qfrc_applied[:] = 0
-        d.qfrc_applied[dadr] = np.clip(raw, -avail, avail)
+        d.qfrc_applied[dadr] = tau
 
     d.qpos[:3] = [0, 0, h_stand + 0.005]
     d.qpos[3:7] = [1, 0, 0, 0]
@@ -334,7 +360,7 @@ def main():
     print(json.dumps({
         "engine": "mujoco", "version": mujoco.__version__, "robot": cfg["name"], "policy": a.policy,
         "episodes": a.episodes, "seed": a.seed, "friction": a.friction, "cone": a.cone, "noslip": a.noslip, "impratio": a.impratio,
-        "noise": not a.no_noise, "success_height": round(float(success_h), 4),
+        "noise": not a.no_noise, "actuators": model, "success_height": round(float(success_h), 4),
         "standing_height_pd": round(pd_height, 4),
         "successes": len(times), "success_rate": len(times) / a.episodes,
         "time_to_recover_p50": times[len(times) // 2] if times else None,

@@ -50,6 +50,25 @@ fn the_shipped_ars_policy_gets_up_in_mujoco() {
         "ARS recovered from {} of 50 drops in MuJoCo",
         r.success_rate
     );
+    // Trained with every joint clipped on its own, its TOML keeps that model; the real parallel drive clips the hip
+    // motor at τ_hip − τ_knee, and on the same drops it gets up less often (200 drops: 95 % → 79.5 %).
+    assert_eq!(r.actuators, "ideal");
+    let motor = judge(
+        &aidin8(),
+        &ars(),
+        &JudgeConfig {
+            actuators: Some(sim::pd::ActuatorModel::Motor),
+            ..episodes(50)
+        },
+    )
+    .expect("the judge runs");
+    assert_eq!(motor.actuators, "motor");
+    assert!(
+        motor.successes < r.successes,
+        "motor {} vs ideal {} of 50",
+        motor.successes,
+        r.successes
+    );
 }
 
 #[test]

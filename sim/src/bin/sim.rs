@@ -42,6 +42,10 @@ enum Command {
         seconds: f32,
         #[arg(long, default_value = "drop.gif")]
         out: PathBuf,
+        /// Where torques are clipped: `ideal` (each joint) or `motor` (each motor through the torque map);
+        /// default: the TOML's `actuators.model`, else `motor` where it has a torque map.
+        #[arg(long)]
+        actuators: Option<sim::pd::ActuatorModel>,
     },
 }
 
@@ -55,8 +59,13 @@ fn main() -> Result<()> {
         stairs,
         seconds,
         out,
+        actuators,
     } = Cli::parse().command;
-    let robot = Arc::new(Robot::load(&robot)?);
+    let mut robot = Robot::load(&robot)?;
+    if let Some(model) = actuators {
+        robot = robot.with_actuator_model(model)?;
+    }
+    let robot = Arc::new(robot);
     // The camera frames the robot at its own scale: 4.1 standing heights away, aimed at half of one
     // (2.6 m and 0.3 m on the 0.63 m aidin8).
     let scale = robot.standing_height();

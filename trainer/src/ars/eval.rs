@@ -151,6 +151,9 @@ pub struct EvalReport {
     /// that end up: 0 is the standing posture, a crouched or splayed stance is larger.
     #[serde(default)]
     pub final_posture_rms: Summary,
+    /// The actuator model the robot ran with (none in reports written before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actuators: Option<sim::pd::ActuatorModel>,
 }
 
 /// The largest tilt of the base's up axis from vertical (rad) that counts as feet-down: 30°.
@@ -267,8 +270,7 @@ fn run_episode<A: Act>(
             break;
         }
         qdd.add(&env.state().qdd);
-        let tau = &env.state().tau;
-        hip_exceeded += robot.actuators().hip_overloads(tau) as u64;
+        hip_exceeded += u64::from(env.state().hip_overloads);
         leg_steps += sim::NUM_LEGS as u64;
         // Recovery counts from touchdown: a drop starts above the success height, and half a second of falling
         // and landing on the feet is not a stand-up.
@@ -372,6 +374,7 @@ pub fn evaluate<A: Act>(controller: &A, robot: Arc<Robot>, cfg: &EvalConfig) -> 
         final_height: Summary::of(up.iter().map(|e| f64::from(e.end_height)).collect()),
         standing_height: f64::from(robot.pd_standing_height()),
         final_posture_rms: Summary::of(up.iter().map(|e| f64::from(e.end_posture_rms)).collect()),
+        actuators: Some(robot.actuators().model),
     }
 }
 
@@ -381,7 +384,7 @@ impl EvalReport {
         let t = &self.time_to_recover_s;
         format!(
             "episodes             {} (seeds {}…)\n\
-             init                 {:?}\n\
+             init                 {:?}, {} actuators\n\
              success (>{:.2} s hold within {:.1} s)  {}/{} = {:.1} %\n\
              time to recover (s)  mean {:.2}  p50 {:.2}  p90 {:.2}\n\
              up at the end        {:.1} %\n\
@@ -395,6 +398,7 @@ impl EvalReport {
             self.config.episodes,
             self.config.seed,
             self.config.init,
+            self.actuators.map_or("-", |m| m.name()),
             self.config.hold,
             self.config.window,
             self.successes,

@@ -26,6 +26,8 @@ pub struct JudgeConfig {
     pub friction: f32,
     /// The Python interpreter.
     pub python: PathBuf,
+    /// Where torques are clipped; none: the robot's own model.
+    pub actuators: Option<sim::pd::ActuatorModel>,
 }
 
 impl Default for JudgeConfig {
@@ -36,6 +38,7 @@ impl Default for JudgeConfig {
             seed: eval.seed,
             friction: eval.friction,
             python: "python3".into(),
+            actuators: None,
         }
     }
 }
@@ -61,6 +64,9 @@ pub struct JudgeReport {
     pub noslip: u32,
     pub impratio: f64,
     pub noise: bool,
+    /// The actuator model the judge ran (`ideal` or `motor`).
+    #[serde(default)]
+    pub actuators: String,
     pub success_height: f64,
     /// Where the robot settles standing under PD in MuJoCo (the default success height is 0.9 of it).
     pub standing_height_pd: f64,
@@ -81,7 +87,7 @@ impl JudgeReport {
     pub fn line(&self) -> String {
         format!(
             "MuJoCo {}: {}/{} drops recovered within 5 s ({:.1} %), median {}, σ action rate {:.3}, σ joint \
-             acceleration {:.1} rad/s², friction {}, {} cone, noslip {}",
+             acceleration {:.1} rad/s², friction {}, {} cone, noslip {}, {} actuators",
             self.version,
             self.successes,
             self.episodes,
@@ -93,6 +99,7 @@ impl JudgeReport {
             self.friction,
             self.cone,
             self.noslip,
+            self.actuators,
         )
     }
 }
@@ -137,6 +144,7 @@ pub fn judge(
         .args(["--episodes", &cfg.episodes.to_string()])
         .args(["--seed", &cfg.seed.to_string()])
         .args(["--friction", &cfg.friction.to_string()])
+        .args(cfg.actuators.iter().flat_map(|m| ["--actuators", m.name()]))
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

@@ -67,10 +67,11 @@ pub fn joint_acceleration(qdd: &[f32; NUM_JOINTS]) -> f32 {
     qdd.iter().map(|v| v * v).sum()
 }
 
-/// r_lim: number of legs whose hip motor (through the robot's torque map) is asked for more than its peak torque;
-/// always 0 on a robot whose every joint is its own motor.
-pub fn hip_torque_limit(tau: &[f32; NUM_JOINTS], act: &Actuators) -> f32 {
-    act.hip_overloads(tau) as f32
+/// r_lim: number of legs whose hip motor (through the robot's torque map) is asked for more than its peak torque,
+/// as the simulator's actuator model counts it ([`sim::RobotState::hip_overloads`]); always 0 on a robot whose
+/// every joint is its own motor.
+pub fn hip_torque_limit(s: &RobotState) -> f32 {
+    s.hip_overloads as f32
 }
 
 /// Names of the terms, in the order of [`Terms::values`] and of the paper's weight list.
@@ -184,7 +185,7 @@ impl RewardSpec {
                 action(a),
                 joint_speed(&s.qd, &self.velocity_limit),
                 joint_acceleration(&s.qdd),
-                hip_torque_limit(&s.tau, &self.actuators),
+                hip_torque_limit(s),
             ],
             upright: s.is_upright(UPRIGHT_TILT),
         }
@@ -281,23 +282,13 @@ mod tests {
     }
 
     #[test]
-    fn hip_torque_limit_counts_legs() {
-        let mut tau = [0.0; NUM_JOINTS];
-        tau[1] = 60.0;
-        tau[2] = -40.0; // FL: |60 − (−40)| = 100 > 89.8
-        tau[4] = 80.0;
-        tau[5] = 80.0; // FR: 0
-        tau[10] = -50.0;
-        tau[11] = 45.0; // HR: 95 > 89.8
-        let aidin8 = sim::Robot::aidin8().unwrap();
-        assert_eq!(aidin8.actuators().hip_torque_limit, 89.8);
-        assert_eq!(hip_torque_limit(&tau, aidin8.actuators()), 2.0);
-        // Every joint its own motor: no hip motor to overload.
-        let direct = Actuators {
-            torque_map: None,
-            ..aidin8.actuators().clone()
+    fn hip_torque_limit_is_the_simulators_count() {
+        let s = RobotState {
+            hip_overloads: 2,
+            ..Default::default()
         };
-        assert_eq!(hip_torque_limit(&tau, &direct), 0.0);
+        assert_eq!(hip_torque_limit(&s), 2.0);
+        assert_eq!(hip_torque_limit(&RobotState::default()), 0.0);
     }
 
     #[test]

@@ -123,6 +123,10 @@ pub struct EvalCmd {
     /// The physics engine: `mujoco` judges a policy file in a second engine (docs/mujoco.md).
     #[arg(long, value_enum, default_value_t = Engine::Rapier)]
     engine: Engine,
+    /// Where torques are clipped: `ideal` (each joint to its limit) or `motor` (each motor through the torque map,
+    /// docs/simulation.md); default: the robot TOML's `actuators.model`, else `motor` where it has a torque map.
+    #[arg(long)]
+    actuators: Option<sim::pd::ActuatorModel>,
     /// Also write the report as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -155,6 +159,7 @@ impl EvalCmd {
             stairs,
             friction,
             engine,
+            actuators,
             json,
             robot,
         } = self;
@@ -173,6 +178,7 @@ impl EvalCmd {
                 episodes,
                 seed,
                 friction,
+                actuators,
                 ..Default::default()
             };
             let report = trainer::ars::judge::judge(&robot, &policy, &cfg)?;
@@ -201,7 +207,11 @@ impl EvalCmd {
         balance.validate().map_err(|e| {
             anyhow!("--k-roll, --k-pitch, --d-roll, --d-pitch, --level, --crouch-*: {e}")
         })?;
-        let robot = Arc::new(Robot::load(&robot)?);
+        let mut robot = Robot::load(&robot)?;
+        if let Some(model) = actuators {
+            robot = robot.with_actuator_model(model)?;
+        }
+        let robot = Arc::new(robot);
         let cfg = EvalConfig {
             episodes,
             seed,
