@@ -25,6 +25,8 @@ pub mod client;
 #[cfg(feature = "net")]
 pub mod mcap_recorder;
 #[cfg(feature = "net")]
+pub mod mcap_recover;
+#[cfg(feature = "net")]
 pub mod net_config;
 #[cfg(feature = "net")]
 pub mod node;

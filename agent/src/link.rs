@@ -140,6 +140,13 @@ pub enum EventKind {
     RecorderStopped {
         reason: String,
     },
+    /// At start-up, an unfinished log (the agent was killed or lost power) was rewritten as a finished MCAP with every
+    /// complete record; `lost_bytes` were after the last of them (at most the chunk that was open).
+    LogRecovered {
+        name: String,
+        messages: u64,
+        lost_bytes: u64,
+    },
     Error {
         message: String,
     },

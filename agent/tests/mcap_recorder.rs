@@ -9,6 +9,9 @@ use std::time::{Duration, Instant};
 
 use agent::mcap_recorder::{now_ns, Recorder, RecorderConfig, Sink, Topic};
 
+mod common;
+use common::mcap::python_read;
+
 /// Messages of a possibly unfinished file: everything up to the first unreadable record, with the topic of each.
 fn read_partial(path: &Path) -> Vec<(String, u64, Vec<u8>, String)> {
     let bytes = std::fs::read(path).expect("log file readable");
@@ -132,6 +135,37 @@ fn a_killed_writer_loses_at_most_a_second() {
         let v: serde_json::Value = serde_json::from_slice(&m.2).expect("json message");
         assert_eq!(v["seq"], i as u64);
     }
+
+    // The standard reader cannot open the cut file; recovered, it reads every one of those messages.
+    assert!(!agent::mcap_recover::is_finished(&files[0]).unwrap());
+    let refused = python_read(&files[0]);
+    assert!(
+        refused.is_err(),
+        "make_reader opened a cut file: {refused:?}"
+    );
+    let recovered = agent::mcap_recover::recover_dir(dir.path()).expect("recovers");
+    assert_eq!(recovered.len(), 1);
+    let kept = recovered[0].1.as_ref().expect("recovered");
+    assert_eq!(kept.messages, msgs.len() as u64);
+    assert!(kept.lost_bytes > 0, "the open chunk is dropped");
+    assert!(agent::mcap_recover::is_finished(&files[0]).unwrap());
+    let read = python_read(&files[0]).expect("make_reader opens the recovered file");
+    assert_eq!(read["messages"], msgs.len() as u64);
+    assert_eq!(read["summary_messages"], msgs.len() as u64);
+    assert_eq!(
+        read["topics"],
+        serde_json::json!([
+            "ars/robot/r1/cmd",
+            "ars/robot/r1/cmd_reply",
+            "ars/robot/r1/event",
+            "ars/robot/r1/state"
+        ])
+    );
+    // Nothing is left to recover, and the temporary file is gone.
+    assert!(agent::mcap_recover::recover_dir(dir.path())
+        .unwrap()
+        .is_empty());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
 }
 
 #[test]

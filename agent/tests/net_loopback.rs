@@ -11,6 +11,7 @@ use agent::net_config::NetConfig;
 use agent::protocol::{CommandResult, ErrorCode, RefusalCode, RobotId, WireCommand};
 
 mod common;
+use common::mcap::python_read;
 use common::net::{self, rid, start_node};
 
 const WIDE: [usize; 5] = [45, 512, 256, 128, 12];
@@ -312,5 +313,97 @@ async fn a_log_is_pulled_byte_exact_with_a_resume_in_the_middle() {
         }) => {}
         other => panic!("expected invalid_argument, got {other:?}"),
     }
+    node.close().await.expect("close");
+}
+
+/// A log in the MCAP format cut after `whole` flushed chunks of 10 messages, in the middle of the next.
+fn cut_log(whole: usize) -> Vec<u8> {
+    let mut w = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .create(std::io::Cursor::new(Vec::new()))
+        .expect("writer");
+    let schema = w
+        .add_schema("ars.StateMsg", "jsonschema", b"{}")
+        .expect("schema");
+    let ch = w
+        .add_channel(schema, "ars/robot/r1/state", "json", &Default::default())
+        .expect("channel");
+    for i in 0..10 * (whole as u64 + 1) {
+        let header = mcap::records::MessageHeader {
+            channel_id: ch,
+            sequence: 0,
+            log_time: i,
+            publish_time: i,
+        };
+        w.write_to_known_channel(&header, format!("{{\"seq\":{i}}}").as_bytes())
+            .expect("message");
+        if i % 10 == 9 {
+            w.flush().expect("flush");
+        }
+    }
+    w.finish().expect("finish");
+    let bytes = w.into_inner().into_inner();
+    // The last chunk starts after the first `whole`; cut where the data section ends, inside that chunk.
+    let stream: Vec<_> = mcap::read::LinearReader::new(&bytes)
+        .expect("reads")
+        .map(|r| r.expect("record"))
+        .collect();
+    let chunk_ends: Vec<usize> = {
+        let mut at = 8usize;
+        let mut ends = Vec::new();
+        for r in &stream {
+            let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().expect("8 bytes"));
+            at += 9 + len as usize;
+            if matches!(r, mcap::records::Record::Chunk { .. }) {
+                ends.push(at);
+            }
+        }
+        ends
+    };
+    bytes[..chunk_ends[whole] - 20].to_vec()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_unfinished_log_is_recovered_at_start_and_the_active_one_pulls_as_a_finished_mcap() {
+    let ep = endpoint();
+    let logs = tempfile::tempdir().expect("tempdir");
+    let cut = logs.path().join("r1-1.mcap");
+    std::fs::write(&cut, cut_log(2)).expect("write the cut log");
+    assert!(
+        python_read(&cut).is_err(),
+        "make_reader opens a log cut mid-chunk"
+    );
+    let net = NetConfig::loopback(&[&ep], &[]);
+    let log_dir = logs.path().to_path_buf();
+    let node = start_node("r1", net, Arc::new(FakeLink::new("p0")), |c| {
+        c.log_dir = Some(log_dir)
+    })
+    .await;
+    // Recovered before recording started: the two flushed chunks' 20 messages, readable by the standard reader.
+    let read = python_read(&cut).expect("make_reader opens the recovered log");
+    assert_eq!(read["messages"], 20);
+    assert_eq!(read["summary_messages"], 20);
+
+    // The file being recorded, pulled while it grows: a finished MCAP up to its last flushed chunk.
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let ann = client(&ep, "ann").await;
+    let robot = r1();
+    let files = ann.list_logs(&robot).await.expect("list");
+    let active = files.iter().find(|f| f.active).expect("an active log");
+    let out = tempfile::tempdir().expect("tempdir");
+    let dest = out.path().join("active.mcap");
+    let pulled = ann
+        .pull_log(&robot, &active.name, &dest, |_, _| true)
+        .await
+        .expect("pull of the active log");
+    assert!(pulled.complete);
+    let read = python_read(&dest).expect("make_reader opens the pulled active log");
+    assert!(
+        read["messages"].as_u64().unwrap_or(0) > 10,
+        "state recorded for 1.5 s: {read}"
+    );
+    assert!(read["topics"]
+        .as_array()
+        .is_some_and(|t| t.iter().any(|t| t == "ars/robot/r1/state")));
     node.close().await.expect("close");
 }

@@ -149,6 +149,11 @@ fn every_message_validates_against_its_schema() {
         EventKind::RecorderStopped {
             reason: "disk".into(),
         },
+        EventKind::LogRecovered {
+            name: "r1-1.mcap".into(),
+            messages: 120,
+            lost_bytes: 4000,
+        },
         EventKind::Error {
             message: "m".into(),
         },

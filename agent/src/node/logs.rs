@@ -1,6 +1,11 @@
 //! The log queryable's logic: list the MCAP files of the log directory, give a file's size and SHA-256, and serve a
 //! chunk at any offset (so a client resumes a partial pull where it stopped). Only plain `*.mcap` names directly in the
 //! log directory are served.
+//!
+//! The file being recorded has no summary yet and its open chunk's length is a placeholder that is written later, so
+//! its bytes are neither a valid MCAP nor stable. A `stat` of it takes a finished copy up to its last flushed chunk
+//! ([`crate::mcap_recover::snapshot`]) into `.pull/` in the log directory, and `fetch`es of that name serve the copy
+//! until a `stat` finds the file finished.
 
 use std::fs::File;
 use std::io::{Read, Seek, SeekFrom};
@@ -79,6 +84,12 @@ fn execute(sh: &Shared, dir: &Path, op: &LogOp) -> LogResult {
                 Ok(p) => p,
                 Err(r) => return r,
             };
+            let active = sh.recorder.as_ref().and_then(|r| r.active_file());
+            let path = match refresh_snapshot(dir, name, active.as_deref() == Some(name.as_str())) {
+                Ok(Some(copy)) => copy,
+                Ok(None) => path,
+                Err(e) => return refused(RefusalCode::Io, e),
+            };
             match digest(&path) {
                 Ok((size, sha256)) => LogResult::Stat {
                     name: name.clone(),
@@ -99,6 +110,8 @@ fn execute(sh: &Shared, dir: &Path, op: &LogOp) -> LogResult {
                     format!("len {len} is outside 1..={MAX_CHUNK_BYTES}"),
                 );
             }
+            let copy = snapshot_path(dir, name);
+            let path = if copy.is_file() { copy } else { path };
             match read_at(&path, *offset, *len as usize) {
                 Ok(Some((data, file_size))) => LogResult::Chunk {
                     name: name.clone(),
@@ -116,6 +129,29 @@ fn execute(sh: &Shared, dir: &Path, op: &LogOp) -> LogResult {
             }
         }
     }
+}
+
+/// Where the finished copy of an active log is kept for its pull.
+fn snapshot_path(dir: &Path, name: &str) -> PathBuf {
+    dir.join(".pull").join(name)
+}
+
+/// For the active log, a fresh finished copy (its path); for any other, none, and a stale copy removed.
+fn refresh_snapshot(dir: &Path, name: &str, active: bool) -> Result<Option<PathBuf>, String> {
+    let copy = snapshot_path(dir, name);
+    if !active {
+        match std::fs::remove_file(&copy) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(format!("removing {}: {e}", copy.display())),
+        }
+        return Ok(None);
+    }
+    let bytes = crate::mcap_recover::snapshot(&dir.join(name)).map_err(|e| e.to_string())?;
+    let parent = dir.join(".pull");
+    std::fs::create_dir_all(&parent).map_err(|e| format!("creating {}: {e}", parent.display()))?;
+    crate::atomic_file::write(&copy, &bytes).map_err(|e| e.to_string())?;
+    Ok(Some(copy))
 }
 
 fn list(dir: &Path, active: Option<String>) -> std::io::Result<Vec<LogFileInfo>> {

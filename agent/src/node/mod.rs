@@ -6,7 +6,7 @@
 
 mod commands;
 pub(crate) mod deploy;
-mod logs;
+pub(crate) mod logs;
 mod shared;
 
 #[cfg(test)]
@@ -120,6 +120,24 @@ impl Node {
                     .unwrap_or_else(|| RecorderConfig::new(dir, robot.as_str()));
                 rc.dir = dir.clone();
                 rc.prefix = robot.as_str().to_string();
+                // Logs left unfinished by a kill or a power loss are made readable before a new one starts.
+                for (name, outcome) in
+                    crate::mcap_recover::recover_dir(dir).map_err(|source| NodeError::LogDir {
+                        path: dir.clone(),
+                        source,
+                    })?
+                {
+                    lock(&node_events).push(match outcome {
+                        Ok(r) => EventKind::LogRecovered {
+                            name,
+                            messages: r.messages,
+                            lost_bytes: r.lost_bytes,
+                        },
+                        Err(e) => EventKind::Error {
+                            message: format!("unfinished log left as it was: {e}"),
+                        },
+                    });
+                }
                 let events = node_events.clone();
                 let on_stop = Box::new(move |reason: String| {
                     lock(&events).push(EventKind::RecorderStopped { reason })

@@ -1,7 +1,9 @@
 //! Shared test fixtures: the shipped robot on a simulated clock, small policies for it, a fake hardware backend,
-//! and waiting helpers; `net` holds the network tests' node start-up and endpoints.
+//! and waiting helpers; `net` holds the network tests' node start-up and endpoints, `mcap` the Python MCAP reader.
 #![allow(dead_code)]
 
+#[cfg(feature = "net")]
+pub mod mcap;
 #[cfg(feature = "net")]
 pub mod net;
 

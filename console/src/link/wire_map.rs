@@ -79,6 +79,11 @@ pub fn event_text(kind: &EventKind) -> String {
             format!("policy {policy_id} rejected: {reason}")
         }
         EventKind::RecorderStopped { reason } => format!("recorder stopped: {reason}"),
+        EventKind::LogRecovered {
+            name,
+            messages,
+            lost_bytes,
+        } => format!("log {name} recovered: {messages} messages kept, {lost_bytes} bytes lost"),
         EventKind::Error { message } => format!("error: {message}"),
     }
 }

@@ -1,0 +1,25 @@
+//! The official Python MCAP reader, as the logs' users open them.
+
+use std::path::Path;
+use std::process::Command;
+
+/// What the official Python reader's `make_reader` makes of a file (`tests/support/read_mcap.py`): the messages it
+/// iterates, or its error. `.ci/run` installs the `mcap` package.
+pub fn python_read(path: &Path) -> Result<serde_json::Value, String> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/read_mcap.py");
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg(path)
+        .output()
+        .expect("python3 runs (the tests need `python3 -m pip install mcap==1.6.0`)");
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(
+        !stderr.contains("No module named 'mcap'"),
+        "the tests need the Python MCAP reader: python3 -m pip install mcap==1.6.0"
+    );
+    if out.status.success() {
+        Ok(serde_json::from_slice(&out.stdout).expect("the script prints JSON"))
+    } else {
+        Err(stderr)
+    }
+}
