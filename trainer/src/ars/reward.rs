@@ -74,6 +74,9 @@ pub fn hip_torque_limit(s: &RobotState) -> f32 {
     s.hip_overloads as f32
 }
 
+/// Index of the orientation term in [`TERM_NAMES`].
+const ORIENTATION: usize = 1;
+
 /// Names of the terms, in the order of [`Terms::values`] and of the paper's weight list.
 pub const TERM_NAMES: [&str; 8] = [
     "joint_position",
@@ -150,7 +153,9 @@ pub struct RewardSpec {
     pub actuators: Actuators,
     /// The policy period Δt that turns per-second weights into a per-step reward.
     pub dt: f32,
-    /// SingleNet's staged reward (Smith et al.): the joint-position and base-height terms count only once upright.
+    /// SingleNet's staged reward (Smith et al., the paper's §3: "only rewards orientation when the robot is not
+    /// upright"): while tilted more than [`UPRIGHT_TILT`] the orientation term is the whole reward; once upright
+    /// every term counts.
     pub upright_gate: bool,
 }
 
@@ -191,7 +196,7 @@ impl RewardSpec {
         }
     }
 
-    /// r = Δt·Σ wᵢ rᵢ (without the posture terms while an upright-gated robot is not upright).
+    /// r = Δt·Σ wᵢ rᵢ (only the orientation term while an upright-gated robot is not upright).
     pub fn total(&self, t: &Terms) -> f32 {
         let closed = self.upright_gate && !t.upright;
         let sum: f32 = self
@@ -200,7 +205,7 @@ impl RewardSpec {
             .iter()
             .zip(&t.values)
             .enumerate()
-            .filter(|(i, _)| !(closed && (*i == 0 || *i == 2)))
+            .filter(|(i, _)| !closed || *i == ORIENTATION)
             .map(|(_, (w, r))| w * r)
             .sum();
         self.dt * sum
@@ -318,7 +323,7 @@ mod tests {
             upright_gate: false,
         };
         assert!((spec.total(&t) - 0.01 * (3.0 - 20.0 - 0.1 - 0.1 - 1.0 - 1.0)).abs() < 1e-6);
-        // Gated (SingleNet): while not upright only orientation and the regularisers count.
+        // Gated (SingleNet): while not upright only orientation counts.
         let gated = RewardSpec {
             upright_gate: true,
             ..spec.clone()
@@ -328,6 +333,7 @@ mod tests {
             upright: false,
             values: [3.0, 4.0, 1.0, 1e4, 4.0, 0.0, 1e6, 1.0],
         };
-        assert!((gated.total(&fallen) - 0.01 * (-20.0 - 0.1 - 0.1 - 1.0 - 1.0)).abs() < 1e-6);
+        assert!((gated.total(&fallen) - 0.01 * -20.0).abs() < 1e-6);
+        assert!((spec.total(&fallen) - gated.total(&fallen)).abs() > 1e-3);
     }
 }
