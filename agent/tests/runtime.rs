@@ -39,7 +39,18 @@ fn estop_latches_until_rearm() {
     assert_eq!(h.command(Command::Estop, T).unwrap().mode, Mode::Estop);
     let s = wait_for(&h, "ticks after estop", |s| s.tick > stopped.tick + 100);
     assert_eq!(s.mode, Mode::Estop);
-    assert_eq!(s.q_des, s.state.q, "estop damps: targets follow the joints");
+    // Estop damps: the targets follow the joints, inside the soft limits (a knee folding under the collapsing
+    // robot passes them, and its target stays at the bound).
+    let info = agent::robot::RobotInfo::from_sim(&robot());
+    let margin = RuntimeConfig::default().limits.position_margin;
+    let followed: Vec<f32> = (0..s.state.q.len())
+        .map(|j| s.state.q[j].clamp(info.lower[j] + margin, info.upper[j] - margin))
+        .collect();
+    assert_eq!(
+        s.q_des.to_vec(),
+        followed,
+        "estop damps: targets follow the joints"
+    );
     assert_eq!(h.command(Command::Rearm, T).unwrap().mode, Mode::Damp);
     assert_eq!(h.command(Command::Rearm, T), Err(Refusal::NotEstopped));
     assert_eq!(h.command(Command::Recover, T).unwrap().mode, Mode::Recover);

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use agent::client::{Client, ClientError};
 use agent::link::EventKind;
-use agent::protocol::transfer::{b64_encode, sha256_hex};
+use agent::protocol::transfer::{encode_policy_request, sha256_hex};
 use agent::protocol::{
     PolicyOp, PolicyReply, PolicyRequest, PolicyResult, RefusalCode, RobotId, VERSION,
 };
@@ -31,7 +31,7 @@ async fn policy_op(c: &Client, robot: &RobotId, op: PolicyOp) -> PolicyResult {
         auth: c.auth(robot),
         op,
     };
-    let bytes = serde_json::to_vec(&req).expect("encodes");
+    let bytes = encode_policy_request(&req);
     let reply = c
         .request_raw(&robot.policy_key(), bytes)
         .await
@@ -77,7 +77,7 @@ async fn upload(
         let op = PolicyOp::Chunk {
             upload,
             offset: offset as u64,
-            data: b64_encode(chunk),
+            data: chunk.to_vec(),
             sha256,
         };
         let r = policy_op(c, robot, op).await;

@@ -113,6 +113,39 @@ pub struct Client {
     pub expiry: Duration,
 }
 
+/// One query on `key` through `session`: the first reply's bytes, an error reply as [`ClientError::Remote`].
+pub(crate) async fn query(
+    session: &zenoh::Session,
+    key: &str,
+    payload: Vec<u8>,
+    timeout: Duration,
+) -> Result<Vec<u8>, ClientError> {
+    let replies = session
+        .get(key)
+        .payload(payload)
+        .timeout(timeout)
+        .await
+        .map_err(zerr)?;
+    let no_reply = || ClientError::NoReply {
+        key: key.to_string(),
+        timeout,
+    };
+    let reply = replies.recv_async().await.map_err(|_| no_reply())?;
+    match reply.result() {
+        Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
+        Err(err) => {
+            let bytes = err.payload().to_bytes();
+            match serde_json::from_slice::<ErrorReply>(&bytes) {
+                Ok(e) => Err(ClientError::Remote(e)),
+                // Zenoh's own error replies (e.g. a timeout) are plain text.
+                Err(_) => Err(ClientError::Zenoh(
+                    String::from_utf8_lossy(&bytes).into_owned(),
+                )),
+            }
+        }
+    }
+}
+
 impl Client {
     pub async fn connect(net: &NetConfig, operator: &str) -> Result<Client, ClientError> {
         Ok(Client {
@@ -234,31 +267,7 @@ impl Client {
 
     /// Sends `payload` as a query on `key` and returns the first reply's bytes; an error reply is [`ClientError::Remote`].
     pub async fn request_raw(&self, key: &str, payload: Vec<u8>) -> Result<Vec<u8>, ClientError> {
-        let replies = self
-            .session
-            .get(key)
-            .payload(payload)
-            .timeout(self.timeout)
-            .await
-            .map_err(zerr)?;
-        let no_reply = || ClientError::NoReply {
-            key: key.to_string(),
-            timeout: self.timeout,
-        };
-        let reply = replies.recv_async().await.map_err(|_| no_reply())?;
-        match reply.result() {
-            Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
-            Err(err) => {
-                let bytes = err.payload().to_bytes();
-                match serde_json::from_slice::<ErrorReply>(&bytes) {
-                    Ok(e) => Err(ClientError::Remote(e)),
-                    // Zenoh's own error replies (e.g. a timeout) are plain text.
-                    Err(_) => Err(ClientError::Zenoh(
-                        String::from_utf8_lossy(&bytes).into_owned(),
-                    )),
-                }
-            }
-        }
+        query(&self.session, key, payload, self.timeout).await
     }
 
     pub(crate) async fn request<Q: Serialize, R: DeserializeOwned>(

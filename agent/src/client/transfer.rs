@@ -1,6 +1,7 @@
 //! Client side of the chunked transfers: policy deploy (with progress) and rollback, log list and pull (resuming a
 //! partial local file, verifying every chunk and the whole file).
 
+use std::collections::VecDeque;
 use std::fs::OpenOptions;
 use std::io::{Read, Write};
 use std::path::Path;
@@ -9,7 +10,7 @@ use sha2::{Digest, Sha256};
 
 use super::{Client, ClientError};
 use crate::policy::PolicySignature;
-use crate::protocol::transfer::{b64_decode, b64_encode, sha256_hex};
+use crate::protocol::transfer::{decode_log_reply, encode_policy_request, sha256_hex};
 use crate::protocol::{
     LogFileInfo, LogOp, LogReply, LogRequest, LogResult, PolicyOp, PolicyReply, PolicyRequest,
     PolicyResult, RobotId, WireSignature, MAX_CHUNK_BYTES, VERSION,
@@ -52,7 +53,11 @@ impl Client {
             auth: self.auth(robot),
             op,
         };
-        let reply: PolicyReply = self.request(&robot.policy_key(), &req).await?;
+        let bytes = self
+            .request_raw(&robot.policy_key(), encode_policy_request(&req))
+            .await?;
+        let reply: PolicyReply =
+            serde_json::from_slice(&bytes).map_err(|e| ClientError::Decode(e.to_string()))?;
         Ok(reply.result)
     }
 
@@ -98,7 +103,7 @@ impl Client {
             let op = PolicyOp::Chunk {
                 upload,
                 offset: offset as u64,
-                data: b64_encode(chunk),
+                data: chunk.to_vec(),
                 sha256: sha256_hex(chunk),
             };
             match self.policy(robot, op).await? {
@@ -134,9 +139,11 @@ impl Client {
     }
 
     async fn log(&self, robot: &RobotId, op: LogOp) -> Result<LogResult, ClientError> {
-        let reply: LogReply = self
-            .request(&robot.log_key(), &LogRequest { v: VERSION, op })
-            .await?;
+        let request = serde_json::to_vec(&LogRequest { v: VERSION, op })
+            .map_err(|e| ClientError::Protocol(e.to_string()))?;
+        let bytes = self.request_raw(&robot.log_key(), request).await?;
+        let reply: LogReply =
+            decode_log_reply(&bytes).map_err(|e| ClientError::Decode(e.to_string()))?;
         match reply.result {
             LogResult::Refused { code, reason } => Err(ClientError::Refused { code, reason }),
             ok => Ok(ok),
@@ -173,29 +180,44 @@ impl Client {
             )));
         }
         let mut have = resumed_from;
+        // Up to PULL_WINDOW fetches in flight, written in order as they arrive: one at a time, each chunk waited
+        // out its whole round trip through the router.
+        let mut next = have;
+        let mut in_flight = VecDeque::with_capacity(PULL_WINDOW);
+        let stop = |in_flight: &mut VecDeque<tokio::task::JoinHandle<_>>| {
+            in_flight.drain(..).for_each(|h| h.abort());
+        };
         while have < size {
-            let len = (size - have).min(MAX_CHUNK_BYTES as u64);
-            let op = LogOp::Fetch {
-                name: name.into(),
-                offset: have,
-                len,
-            };
-            let (data, sum) = match self.log(robot, op).await? {
-                LogResult::Chunk {
-                    offset,
-                    data,
-                    sha256,
-                    ..
-                } if offset == have => (data, sha256),
-                other => return Err(ClientError::Protocol(format!("unexpected reply {other:?}"))),
-            };
-            let data = b64_decode(&data).map_err(|e| ClientError::Decode(e.to_string()))?;
-            if data.is_empty() || sha256_hex(&data) != sum {
-                return Err(ClientError::Checksum(format!("chunk at {have} of {name}")));
+            while in_flight.len() < PULL_WINDOW && next < size {
+                let len = (size - next).min(MAX_CHUNK_BYTES as u64);
+                in_flight.push_back(tokio::spawn(fetch(
+                    self.session.clone(),
+                    robot.log_key(),
+                    self.timeout,
+                    name.to_string(),
+                    next,
+                    len,
+                )));
+                next += len;
             }
+            let Some(first) = in_flight.pop_front() else {
+                break;
+            };
+            let data = match first.await {
+                Ok(Ok(data)) => data,
+                Ok(Err(e)) => {
+                    stop(&mut in_flight);
+                    return Err(e);
+                }
+                Err(e) => {
+                    stop(&mut in_flight);
+                    return Err(ClientError::Protocol(format!("fetch task failed: {e}")));
+                }
+            };
             file.write_all(&data)?;
             have += data.len() as u64;
             if !progress(have, size) && have < size {
+                stop(&mut in_flight);
                 file.flush()?;
                 return Ok(PullReport {
                     size: have,
@@ -219,6 +241,59 @@ impl Client {
             complete: true,
             sha256: Some(local),
         })
+    }
+}
+
+/// Chunk fetches a pull keeps in flight.
+const PULL_WINDOW: usize = 8;
+
+/// One chunk of a log, checked against its own SHA-256.
+async fn fetch(
+    session: zenoh::Session,
+    key: String,
+    timeout: std::time::Duration,
+    name: String,
+    offset: u64,
+    len: u64,
+) -> Result<Vec<u8>, ClientError> {
+    let op = LogOp::Fetch {
+        name: name.clone(),
+        offset,
+        len,
+    };
+    let request = serde_json::to_vec(&LogRequest { v: VERSION, op })
+        .map_err(|e| ClientError::Protocol(e.to_string()))?;
+    let bytes = super::query(&session, &key, request, timeout).await?;
+    let reply = decode_log_reply(&bytes).map_err(|e| ClientError::Decode(e.to_string()))?;
+    match reply.result {
+        LogResult::Chunk {
+            offset: at,
+            data,
+            sha256,
+            ..
+        } if at == offset && data.len() as u64 == len => {
+            if sha256_hex(&data) != sha256 {
+                return Err(ClientError::Checksum(format!(
+                    "chunk at {offset} of {name}"
+                )));
+            }
+            Ok(data)
+        }
+        LogResult::Refused { code, reason } => Err(ClientError::Refused { code, reason }),
+        other => Err(ClientError::Protocol(format!(
+            "unexpected reply to the fetch at {offset}: {}",
+            short(&other)
+        ))),
+    }
+}
+
+/// A reply for an error message, without a chunk's bytes.
+fn short(r: &LogResult) -> String {
+    match r {
+        LogResult::Chunk {
+            name, offset, data, ..
+        } => format!("chunk of {name} at {offset}, {} bytes", data.len()),
+        other => format!("{other:?}"),
     }
 }
 

@@ -11,11 +11,10 @@ use sha2::{Digest, Sha256};
 
 use crate::link::EventKind;
 use crate::policy::{PolicyFile, PolicySignature, MAX_FILE_BYTES};
-use crate::protocol::messages::MAX_POLICY_REQUEST_BYTES;
-use crate::protocol::transfer::{b64_decode, sha256_hex};
+use crate::protocol::transfer::{decode_policy_request, sha256_hex};
 use crate::protocol::{
-    decode, encode, PolicyOp, PolicyReply, PolicyRequest, PolicyResult, RefusalCode,
-    MAX_CHUNK_BYTES, VERSION,
+    encode, PolicyOp, PolicyReply, PolicyRequest, PolicyResult, RefusalCode, MAX_CHUNK_BYTES,
+    VERSION,
 };
 
 use super::commands::admit;
@@ -51,7 +50,7 @@ fn is_hex64(s: &str) -> bool {
 
 /// Handles one `policy` query payload: `Ok` is a [`PolicyReply`], `Err` an error reply.
 pub(crate) fn handle(sh: &Shared, bytes: &[u8]) -> Result<Vec<u8>, Vec<u8>> {
-    let req: PolicyRequest = decode(bytes, MAX_POLICY_REQUEST_BYTES).map_err(|e| sh.bad(&e))?;
+    let req: PolicyRequest = decode_policy_request(bytes).map_err(|e| sh.bad(&e))?;
     let result = match admit(sh, &req.auth, true, unix_ms()) {
         Ok(()) => execute(sh, &req),
         Err((code, reason)) => refused(code, reason),
@@ -172,10 +171,7 @@ fn execute(sh: &Shared, req: &PolicyRequest) -> PolicyResult {
                     expected_offset: Some(received),
                 };
             }
-            let chunk = match b64_decode(data) {
-                Ok(c) => c,
-                Err(e) => return refused(RefusalCode::InvalidArgument, e.to_string()),
-            };
+            let chunk = data;
             if chunk.is_empty() || chunk.len() > MAX_CHUNK_BYTES {
                 return refused(
                     RefusalCode::InvalidArgument,
@@ -185,7 +181,7 @@ fn execute(sh: &Shared, req: &PolicyRequest) -> PolicyResult {
                     ),
                 );
             }
-            if sha256_hex(&chunk) != *sha256 {
+            if sha256_hex(chunk) != *sha256 {
                 return PolicyResult::Refused {
                     code: RefusalCode::Checksum,
                     reason: format!("chunk at offset {offset} fails its SHA-256; resend it"),
@@ -198,7 +194,7 @@ fn execute(sh: &Shared, req: &PolicyRequest) -> PolicyResult {
                     format!("chunk would exceed the announced size of {} bytes", up.size),
                 );
             }
-            up.bytes.extend_from_slice(&chunk);
+            up.bytes.extend_from_slice(chunk);
             PolicyResult::Received {
                 upload: *upload,
                 received: up.bytes.len() as u64,

@@ -15,10 +15,10 @@ use std::time::UNIX_EPOCH;
 use sha2::{Digest, Sha256};
 
 use crate::protocol::messages::MAX_LOG_REQUEST_BYTES;
-use crate::protocol::transfer::{b64_encode, sha256_hex};
+use crate::protocol::transfer::{encode_log_reply, sha256_hex};
 use crate::protocol::{
-    decode, encode, LogFileInfo, LogOp, LogReply, LogRequest, LogResult, RefusalCode,
-    MAX_CHUNK_BYTES, VERSION,
+    decode, LogFileInfo, LogOp, LogReply, LogRequest, LogResult, RefusalCode, MAX_CHUNK_BYTES,
+    VERSION,
 };
 
 use super::shared::Shared;
@@ -52,7 +52,7 @@ pub(crate) fn handle(sh: &Shared, bytes: &[u8]) -> Result<Vec<u8>, Vec<u8>> {
     };
     sh.counters
         .bump_refused(matches!(result, LogResult::Refused { .. }));
-    Ok(encode(&LogReply { v: VERSION, result }))
+    Ok(encode_log_reply(&LogReply { v: VERSION, result }))
 }
 
 fn resolve(dir: &Path, name: &str) -> Result<PathBuf, LogResult> {
@@ -118,7 +118,7 @@ fn execute(sh: &Shared, dir: &Path, op: &LogOp) -> LogResult {
                     offset: *offset,
                     sha256: sha256_hex(&data),
                     eof: offset + data.len() as u64 >= file_size,
-                    data: b64_encode(&data),
+                    data,
                     file_size,
                 },
                 Ok(None) => refused(

@@ -12,7 +12,7 @@ use crate::fake_link::FakeLink;
 use crate::lease::LeaseTable;
 use crate::link::{EventKind, Mode, RobotLink};
 use crate::policy::RobotSpec;
-use crate::protocol::transfer::{b64_encode, sha256_hex};
+use crate::protocol::transfer::{frame, sha256_hex};
 use crate::protocol::{ErrorCode, ErrorReply, RobotId};
 use crate::replay::ReplayGuard;
 
@@ -80,6 +80,20 @@ impl Op {
         let mut req = self.auth();
         req["op"] = op;
         reply_of(deploy::handle(sh, &serde_json::to_vec(&req).expect("json")))
+    }
+    /// A chunk operation with its bytes after the JSON.
+    fn chunk(
+        &mut self,
+        sh: &Shared,
+        upload: u64,
+        offset: usize,
+        data: &[u8],
+        sha256: &str,
+    ) -> Value {
+        let mut req = self.auth();
+        req["op"] = json!({"kind": "chunk", "upload": upload, "offset": offset, "sha256": sha256});
+        let payload = frame(serde_json::to_vec(&req).expect("json"), data);
+        reply_of(deploy::handle(sh, &payload))
     }
 }
 
@@ -264,7 +278,7 @@ fn upload(ann: &mut Op, sh: &Shared, id: &str, bytes: &[u8], announce: &str) -> 
     let up = r["result"]["upload"].as_u64().expect("started");
     let mut last = r;
     for (i, chunk) in bytes.chunks(1000).enumerate() {
-        last = ann.policy(sh, json!({"kind": "chunk", "upload": up, "offset": i * 1000, "data": b64_encode(chunk), "sha256": sha256_hex(chunk)}));
+        last = ann.chunk(sh, up, i * 1000, chunk, &sha256_hex(chunk));
         assert_eq!(status(&last).0, "received");
     }
     (up, last)
@@ -312,11 +326,11 @@ fn corrupt_truncated_and_invalid_uploads_are_refused_and_the_old_policy_stays() 
     let up = r["result"]["upload"].as_u64().expect("started");
     let mut bent = bytes[..1000].to_vec();
     bent[10] ^= 1;
-    let r = ann.policy(&sh, json!({"kind": "chunk", "upload": up, "offset": 0, "data": b64_encode(&bent), "sha256": sha256_hex(&bytes[..1000])}));
+    let r = ann.chunk(&sh, up, 0, &bent, &sha256_hex(&bytes[..1000]));
     assert_eq!(status(&r), ("refused", "checksum"));
     assert_eq!(r["result"]["expected_offset"], 0);
     // A chunk at the wrong offset says where to resume.
-    let r = ann.policy(&sh, json!({"kind": "chunk", "upload": up, "offset": 1000, "data": b64_encode(&bytes[..10]), "sha256": sha256_hex(&bytes[..10])}));
+    let r = ann.chunk(&sh, up, 1000, &bytes[..10], &sha256_hex(&bytes[..10]));
     assert_eq!(
         (status(&r), &r["result"]["expected_offset"]),
         (("refused", "bad_upload"), &json!(0))
@@ -325,7 +339,7 @@ fn corrupt_truncated_and_invalid_uploads_are_refused_and_the_old_policy_stays() 
     let r = ann.policy(&sh, json!({"kind": "begin", "policy_id": "p1", "size": bytes.len(), "sha256": sha256_hex(&bytes)}));
     let up = r["result"]["upload"].as_u64().expect("started");
     let half = &bytes[..1000];
-    ann.policy(&sh, json!({"kind": "chunk", "upload": up, "offset": 0, "data": b64_encode(half), "sha256": sha256_hex(half)}));
+    ann.chunk(&sh, up, 0, half, &sha256_hex(half));
     let r = ann.policy(&sh, json!({"kind": "commit", "upload": up}));
     assert_eq!(status(&r), ("refused", "bad_upload"));
     assert!(r["result"]["reason"]

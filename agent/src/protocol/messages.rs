@@ -14,8 +14,9 @@ use crate::link::{EventKind, Snapshot};
 pub const VERSION: u32 = 1;
 /// Largest command request accepted (bytes).
 pub const MAX_COMMAND_BYTES: usize = 16 * 1024;
-/// Largest policy request accepted: one chunk of [`super::transfer::MAX_CHUNK_BYTES`] in base64 plus the envelope.
-pub const MAX_POLICY_REQUEST_BYTES: usize = 400 * 1024;
+/// Largest policy request JSON accepted; a chunk's bytes after it (`transfer::frame`) count against
+/// [`super::transfer::MAX_CHUNK_BYTES`] instead.
+pub const MAX_POLICY_REQUEST_BYTES: usize = 16 * 1024;
 /// Largest log request accepted (bytes).
 pub const MAX_LOG_REQUEST_BYTES: usize = 4 * 1024;
 

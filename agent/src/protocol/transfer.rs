@@ -1,14 +1,15 @@
 //! `ars/robot/<id>/policy` and `ars/robot/<id>/log`: chunked policy upload (begin, chunk, commit, abort, rollback) and
-//! log listing and chunked fetch. Bytes travel as standard base64 with padding; checksums are lowercase hex SHA-256.
+//! log listing and chunked fetch. A chunk's bytes travel raw: the payload is the JSON message, one NUL byte (which
+//! JSON text never holds), then the bytes ([`frame`], [`unframe`]); checksums are lowercase hex SHA-256.
 
-use base64::Engine;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use super::command::{Auth, RefusalCode};
+use super::messages::{decode, ErrorCode, WireError, MAX_POLICY_REQUEST_BYTES};
 use crate::policy::{PolicySignature, SignatureError};
 
-/// Largest decoded chunk in either direction (bytes).
+/// Largest chunk in either direction (bytes).
 pub const MAX_CHUNK_BYTES: usize = 256 * 1024;
 
 /// Lowercase hex SHA-256 of `bytes`.
@@ -16,17 +17,73 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
     hex::encode(Sha256::digest(bytes))
 }
 
-pub fn b64_encode(bytes: &[u8]) -> String {
-    base64::engine::general_purpose::STANDARD.encode(bytes)
+/// Separates a payload's JSON message from the raw bytes after it.
+pub const DATA_SEPARATOR: u8 = 0;
+
+/// `json`, the separator, then `data`.
+pub fn frame(mut json: Vec<u8>, data: &[u8]) -> Vec<u8> {
+    json.reserve(1 + data.len());
+    json.push(DATA_SEPARATOR);
+    json.extend_from_slice(data);
+    json
 }
 
-/// Chunk data that is not standard base64.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("chunk data is not base64: {0}")]
-pub struct NotBase64(#[from] base64::DecodeError);
+/// The JSON message of a payload, and the bytes after its separator if it has one.
+pub fn unframe(payload: &[u8]) -> (&[u8], Option<&[u8]>) {
+    match payload.iter().position(|&b| b == DATA_SEPARATOR) {
+        Some(i) => (&payload[..i], Some(&payload[i + 1..])),
+        None => (payload, None),
+    }
+}
 
-pub fn b64_decode(text: &str) -> Result<Vec<u8>, NotBase64> {
-    Ok(base64::engine::general_purpose::STANDARD.decode(text)?)
+/// A policy request as it travels: a chunk's bytes after its JSON.
+pub fn encode_policy_request(req: &PolicyRequest) -> Vec<u8> {
+    let json = super::messages::encode(req);
+    match &req.op {
+        PolicyOp::Chunk { data, .. } => frame(json, data),
+        _ => json,
+    }
+}
+
+/// Reads a policy request: the JSON within the request limit, a chunk's bytes (≤ [`MAX_CHUNK_BYTES`]) after it,
+/// and no bytes after any other operation.
+pub fn decode_policy_request(payload: &[u8]) -> Result<PolicyRequest, WireError> {
+    let (json, data) = unframe(payload);
+    let mut req: PolicyRequest = decode(json, MAX_POLICY_REQUEST_BYTES)?;
+    match (&mut req.op, data) {
+        (_, Some(d)) if d.len() > MAX_CHUNK_BYTES => Err(WireError {
+            code: ErrorCode::Oversized,
+            message: format!("chunk of {} bytes, the limit is {MAX_CHUNK_BYTES}", d.len()),
+        }),
+        (PolicyOp::Chunk { data, .. }, Some(d)) => {
+            *data = d.to_vec();
+            Ok(req)
+        }
+        (_, None) => Ok(req),
+        (_, Some(_)) => Err(WireError {
+            code: ErrorCode::Malformed,
+            message: "only a chunk carries bytes after its JSON".into(),
+        }),
+    }
+}
+
+/// A log reply as it travels: a chunk's bytes after its JSON.
+pub fn encode_log_reply(reply: &LogReply) -> Vec<u8> {
+    let json = super::messages::encode(reply);
+    match &reply.result {
+        LogResult::Chunk { data, .. } => frame(json, data),
+        _ => json,
+    }
+}
+
+/// Reads a log reply; a chunk's bytes come from after its JSON.
+pub fn decode_log_reply(payload: &[u8]) -> Result<LogReply, serde_json::Error> {
+    let (json, data) = unframe(payload);
+    let mut reply: LogReply = serde_json::from_slice(json)?;
+    if let (LogResult::Chunk { data: into, .. }, Some(d)) = (&mut reply.result, data) {
+        *into = d.to_vec();
+    }
+    Ok(reply)
 }
 
 /// A detached ed25519 signature over the whole policy file (see `policy::signature`), as it travels in `begin`.
@@ -73,12 +130,14 @@ pub enum PolicyOp {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         signature: Option<WireSignature>,
     },
-    /// The bytes at `offset` (which must equal the bytes received so far) with their own SHA-256.
+    /// The bytes at `offset` (which must equal the bytes received so far) with their own SHA-256; the bytes
+    /// follow this message's JSON in the payload, after one NUL byte.
     Chunk {
         upload: u64,
         offset: u64,
-        #[cfg_attr(feature = "schema", schemars(extend("contentEncoding" = "base64")))]
-        data: String,
+        /// Travels after the JSON, not in it.
+        #[serde(skip)]
+        data: Vec<u8>,
         #[cfg_attr(feature = "schema", schemars(pattern(super::schema::SHA256_HEX)))]
         sha256: String,
     },
@@ -200,11 +259,13 @@ pub enum LogResult {
         #[cfg_attr(feature = "schema", schemars(pattern(super::schema::SHA256_HEX)))]
         sha256: String,
     },
+    /// The chunk's bytes follow this message's JSON in the payload, after one NUL byte.
     Chunk {
         name: String,
         offset: u64,
-        #[cfg_attr(feature = "schema", schemars(extend("contentEncoding" = "base64")))]
-        data: String,
+        /// Travels after the JSON, not in it.
+        #[serde(skip)]
+        data: Vec<u8>,
         #[cfg_attr(feature = "schema", schemars(pattern(super::schema::SHA256_HEX)))]
         sha256: String,
         file_size: u64,
@@ -229,13 +290,72 @@ mod tests {
     use super::*;
 
     #[test]
-    fn sha256_and_base64_match_reference_values() {
+    fn sha256_matches_the_reference_value() {
         assert_eq!(
             sha256_hex(b"abc"),
             "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
         );
-        assert_eq!(b64_encode(b"hello"), "aGVsbG8=");
-        assert_eq!(b64_decode("aGVsbG8="), Ok(b"hello".to_vec()));
-        assert!(b64_decode("a*b").is_err());
+    }
+
+    fn chunk_request(data: Vec<u8>) -> PolicyRequest {
+        PolicyRequest {
+            v: super::super::VERSION,
+            auth: Auth {
+                seq: 1,
+                expires_at_ms: 2,
+                operator: "ann".into(),
+                lease: None,
+            },
+            op: PolicyOp::Chunk {
+                upload: 3,
+                offset: 0,
+                sha256: sha256_hex(&data),
+                data,
+            },
+        }
+    }
+
+    #[test]
+    fn chunk_bytes_travel_raw_after_the_json() {
+        // Every byte value, NUL among them, comes back as it was.
+        let data: Vec<u8> = (0..=255u8).cycle().take(3000).collect();
+        let req = chunk_request(data.clone());
+        let payload = encode_policy_request(&req);
+        assert_eq!(
+            payload.len(),
+            super::super::messages::encode(&req).len() + 1 + 3000
+        );
+        assert_eq!(decode_policy_request(&payload), Ok(req));
+        let reply = LogReply {
+            v: super::super::VERSION,
+            result: LogResult::Chunk {
+                name: "r1-1.mcap".into(),
+                offset: 7,
+                sha256: sha256_hex(&data),
+                data,
+                file_size: 4000,
+                eof: false,
+            },
+        };
+        assert_eq!(
+            decode_log_reply(&encode_log_reply(&reply)).ok(),
+            Some(reply)
+        );
+    }
+
+    #[test]
+    fn bytes_after_anything_but_a_chunk_or_over_the_limit_are_refused() {
+        let mut req = chunk_request(vec![1]);
+        req.op = PolicyOp::Rollback;
+        let payload = frame(super::super::messages::encode(&req), b"x");
+        assert_eq!(
+            decode_policy_request(&payload).map_err(|e| e.code),
+            Err(ErrorCode::Malformed)
+        );
+        let big = encode_policy_request(&chunk_request(vec![0; MAX_CHUNK_BYTES + 1]));
+        assert_eq!(
+            decode_policy_request(&big).map_err(|e| e.code),
+            Err(ErrorCode::Oversized)
+        );
     }
 }

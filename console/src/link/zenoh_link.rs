@@ -320,9 +320,11 @@ impl Inner {
             .await
             .map_err(|e| wire_map::link_error(id.as_str(), e))?;
         self.note_latency(id.as_str(), start);
-        let reply: LogReply = serde_json::from_slice(&bytes).map_err(|e| LinkError::Protocol {
-            robot: id.to_string(),
-            message: format!("log reply: {e}"),
+        let reply: LogReply = agent::protocol::transfer::decode_log_reply(&bytes).map_err(|e| {
+            LinkError::Protocol {
+                robot: id.to_string(),
+                message: format!("log reply: {e}"),
+            }
         })?;
         Ok(reply.result)
     }

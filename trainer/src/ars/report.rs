@@ -379,10 +379,10 @@ pub fn markdown(r: &Report) -> String {
         "# ARS evaluation\n\n{} random drops (inverted included) per policy and seed; success = base above {:.2} m \
          after the first touchdown, at most 5 s after release (the fall included), held 0.5 s; sensor noise on, \
          as in training. Paper (Table 4) beside ours.\n\n\
-         Units: the paper defines the action rate as a_t − a_{t−1} of the network output (its §2.4: a_t clipped to \
+         Units: the paper defines the action rate as a_t − a_{{t−1}} of the network output (its §2.4: a_t clipped to \
          ±5, then scaled by k = 0.1 rad into the joint target) and gives no unit for either σ. Ours: σ of the \
          clipped output's change per 10 ms policy step (× 0.1 = rad of joint target) and of q̈ in rad/s² as the \
-         change of q̇ over that step. Were the paper's figure of k·a_t, ours would read 10× smaller.\n\n\
+         change of q̇ over that step. Were the paper's figures of k·a_t, ours would read 10× smaller.\n\n\
          | policy | success % (ours) | paper | µs/inference (ours) | paper | σ action rate | paper | σ joint acc | paper |\n\
          |---|---|---|---|---|---|---|---|---|\n",
         r.episodes, r.success_height
