@@ -141,10 +141,10 @@ fn the_motor_model_holds_the_hip_motor_at_its_peak() {
     };
     let mapped = with_map("[[1.0, 0.0, 0.0], [0.0, 1.0, -1.0], [0.0, 0.0, 1.0]]").unwrap();
     assert_eq!(mapped.actuators().model, ActuatorModel::Motor);
-    let e = with_map("[[1.0, 0.0, 0.0], [0.0, 1.0, -1.0], [0.0, 1.0, -1.0]]")
-        .err()
-        .expect("a singular map cannot be the motor model's")
-        .to_string();
+    let Err(e) = with_map("[[1.0, 0.0, 0.0], [0.0, 1.0, -1.0], [0.0, 1.0, -1.0]]") else {
+        panic!("a singular map cannot be the motor model's");
+    };
+    let e = e.to_string();
     assert!(e.contains("singular"), "{e}");
 }
 
