@@ -89,6 +89,33 @@ fn the_pipeline_runs_every_stage_skips_finished_ones_and_resumes_a_stopped_one()
     .unwrap();
     assert_eq!((tuned.robot.as_str(), tuned.steps.len()), ("aidin8", 1));
 
+    // Each skill was judged after its planned iterations and, under target, trained on block by block (`tiny`:
+    // target 100 % of one episode, blocks of 1, up to 4); the stage keeps the best of what it evaluated.
+    for skill in ["standup", "selfright"] {
+        let dir = out.join(skill);
+        let ext: trainer::ars::extension::ExtensionRecord = serde_json::from_str(
+            &std::fs::read_to_string(dir.join(trainer::ars::pipeline::EXTENSION)).unwrap(),
+        )
+        .unwrap();
+        let its: Vec<u64> = ext.blocks.iter().map(|b| b.iterations).collect();
+        assert_eq!(its[0], 2, "{skill}: {its:?}");
+        assert!(
+            its.windows(2).all(|w| w[1] == w[0] + 1) && its.len() <= 3,
+            "{skill}: {its:?}"
+        );
+        assert!(ext.done.is_some(), "{skill}");
+        let last = ext.blocks.last().unwrap();
+        assert!(
+            last.score >= 1.0 || last.iterations == 4,
+            "{skill}: ended early: {ext:?}"
+        );
+        let summary: trainer::ars::train::TrainSummary =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(Some(summary.iterations), ext.kept, "{skill}");
+        assert_eq!(ext.best().map(|b| b.iterations), ext.kept, "{skill}");
+    }
+
     // Every stage left a loadable policy; π_base is the selector over the two skills.
     let spec = robot_spec(&robot);
     for s in &stages {

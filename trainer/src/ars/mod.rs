@@ -5,6 +5,7 @@
 
 pub mod animation;
 pub mod eval;
+pub mod extension;
 pub mod judge;
 pub mod pipeline;
 pub mod plot;

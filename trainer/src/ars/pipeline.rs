@@ -6,6 +6,7 @@
 //! ARS without imitation and ARS without the hip-torque-limit term. A stage whose `summary.json` exists is done and
 //! skipped; one with a checkpoint resumes from it.
 
+use crate::ars::extension::{skill_score, Block, Decision, ExtensionRecord, SkillExtension};
 use crate::ars::preset::{InvalidWarmStart, Preset};
 use crate::ars::task::TaskConfig;
 use crate::ars::train::{run_stage, Progress, Stage, TrainError, TrainSummary};
@@ -55,6 +56,10 @@ pub struct PipelineSizes {
     /// starting from the preset's `warm_start.balance`. None: the preset's gains as they are.
     #[serde(default)]
     pub tune_reference: Option<crate::reference::tune::TuneConfig>,
+    /// Train a skill on past its planned iterations while it is under target and still gaining
+    /// ([`crate::ars::extension`]). None: the planned iterations, as they are.
+    #[serde(default)]
+    pub skill_extension: Option<SkillExtension>,
 }
 
 /// A `[pipeline]` table with a value out of range; the message names the field.
@@ -73,6 +78,8 @@ pub enum InvalidPipeline {
     TuneReference(String),
     #[error("pipeline.{name} must be in (0, 1], got {lr}")]
     LearningRate { name: &'static str, lr: f64 },
+    #[error("pipeline.{0}")]
+    SkillExtension(String),
 }
 
 impl PipelineSizes {
@@ -99,6 +106,13 @@ impl PipelineSizes {
         if let Some(t) = &self.tune_reference {
             t.validate()
                 .map_err(|e| InvalidPipeline::TuneReference(e.to_string()))?;
+        }
+        if let Some(x) = &self.skill_extension {
+            x.validate(&[
+                ("standup", self.standup_iterations),
+                ("selfright", self.selfright_iterations),
+            ])
+            .map_err(InvalidPipeline::SkillExtension)?;
         }
         for (name, lr) in [
             ("student_learning_rate", self.student_learning_rate),
@@ -206,6 +220,8 @@ pub trait Observer {
         differs: Option<&str>,
     );
     fn iteration(&mut self, progress: &Progress);
+    /// A skill's extension after a decision: its last block and what comes next (see [`ExtensionRecord`]).
+    fn extension(&mut self, _stage: &PlannedStage, _record: &ExtensionRecord) {}
     /// A candidate of the reference search (step `index` of `steps`) and the best so far.
     fn tuning(
         &mut self,
@@ -232,6 +248,9 @@ pub struct StageRecord {
     pub kind: String,
     pub seed: u64,
     pub summary: Option<TrainSummary>,
+    /// A skill's training past its planned iterations, block by block.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extension: Option<ExtensionRecord>,
 }
 
 /// The policy file a finished stage wrote.
@@ -283,6 +302,33 @@ pub fn run_pipeline(
     };
     for (index, planned) in stages.iter().enumerate() {
         let dir = out.join(&planned.name);
+        if let (StageKind::Skill { task }, Some(ext)) = (&planned.kind, &sizes.skill_extension) {
+            let ctx = SkillRun {
+                planned,
+                task,
+                ext,
+                index,
+                count: stages.len(),
+                dir: &dir,
+                tuned: tuned.as_ref(),
+            };
+            let (stage_record, stopped) = run_skill(
+                &ctx,
+                preset,
+                preset_label,
+                out,
+                &robot,
+                &sizes,
+                stop,
+                observer,
+            )?;
+            record.stages.push(stage_record);
+            if stopped {
+                write_record(out, &record)?;
+                return Ok(record);
+            }
+            continue;
+        }
         if let Some(summary) = read_summary(&dir) {
             let note = reuse_note(planned, &summary, preset_label);
             observer.stage_skipped(index, stages.len(), planned, note.as_deref());
@@ -290,11 +336,7 @@ pub fn run_pipeline(
             continue;
         }
         let mut stage = build_stage(planned, preset, preset_label, &dir, out, &robot, &sizes)?;
-        if let (StageKind::Skill { task: "standup" }, Some(t), Some(w)) =
-            (&planned.kind, &tuned, stage.preset.warm_start.as_mut())
-        {
-            w.balance = t.best.balance;
-        }
+        use_tuned_reference(&mut stage, planned, tuned.as_ref());
         observer.stage_started(index, stages.len(), planned, stage.resume);
         let summary = run_stage(&stage, stop, |p| observer.iteration(p))?;
         let stopped = summary.stopped_early;
@@ -307,6 +349,163 @@ pub fn run_pipeline(
     record.complete = true;
     write_record(out, &record)?;
     Ok(record)
+}
+
+/// The stand-up stage imitates the reference with the gains the search found.
+fn use_tuned_reference(
+    stage: &mut Stage,
+    planned: &PlannedStage,
+    tuned: Option<&crate::reference::tune::TuneRecord>,
+) {
+    if let (StageKind::Skill { task: "standup" }, Some(t), Some(w)) =
+        (&planned.kind, tuned, stage.preset.warm_start.as_mut())
+    {
+        w.balance = t.best.balance;
+    }
+}
+
+/// The file in a skill's stage directory that logs its extension.
+pub const EXTENSION: &str = "extension.json";
+/// Where an extended skill keeps the files of its best-scoring state.
+const BEST: &str = "best";
+
+/// One skill stage under [`SkillExtension`].
+struct SkillRun<'a> {
+    planned: &'a PlannedStage,
+    task: &'a str,
+    ext: &'a SkillExtension,
+    index: usize,
+    count: usize,
+    dir: &'a Path,
+    tuned: Option<&'a crate::reference::tune::TuneRecord>,
+}
+
+/// Trains a skill to its planned iterations, then block by block while [`ExtensionRecord::decide`] says so; every
+/// decision is written to `extension.json` before it is acted on, so a stop resumes where it was. Returns the
+/// stage's record and whether the run was stopped.
+#[allow(clippy::too_many_arguments)]
+fn run_skill(
+    ctx: &SkillRun,
+    preset: &Preset,
+    preset_label: &str,
+    out: &Path,
+    robot: &Arc<Robot>,
+    sizes: &PipelineSizes,
+    stop: &AtomicBool,
+    observer: &mut dyn Observer,
+) -> Result<(StageRecord, bool), TrainError> {
+    let dir = ctx.dir;
+    let path = dir.join(EXTENSION);
+    let mut rec = match std::fs::read_to_string(&path) {
+        Ok(text) => serde_json::from_str::<ExtensionRecord>(&text).map_err(|e| TrainError::Io {
+            path: path.clone(),
+            source: std::io::Error::other(format!("not an extension record: {e}")),
+        })?,
+        Err(_) => ExtensionRecord::new(ctx.ext.clone()),
+    };
+    if &rec.config != ctx.ext {
+        // Other settings: the blocks stand, the decision is taken again under the new ones.
+        rec.config = ctx.ext.clone();
+        rec.done = None;
+    }
+    let mut record = stage_record(ctx.planned, None);
+    let mut announced = false;
+    loop {
+        let summary = match (read_summary(dir), rec.done.is_some()) {
+            (Some(s), true) => {
+                if !announced {
+                    observer.stage_skipped(ctx.index, ctx.count, ctx.planned, None);
+                }
+                record.summary = Some(s);
+                record.extension = Some(rec);
+                return Ok((record, false));
+            }
+            (Some(s), false) if rec.training_to.is_none_or(|t| s.iterations >= t) => s,
+            _ => {
+                let mut stage =
+                    build_stage(ctx.planned, preset, preset_label, dir, out, robot, sizes)?;
+                use_tuned_reference(&mut stage, ctx.planned, ctx.tuned);
+                stage.iterations = Some(rec.training_to.unwrap_or(ctx.planned.iterations));
+                if !announced {
+                    observer.stage_started(ctx.index, ctx.count, ctx.planned, stage.resume);
+                    announced = true;
+                }
+                let s = run_stage(&stage, stop, |p| observer.iteration(p))?;
+                if s.stopped_early {
+                    record.summary = Some(s);
+                    record.extension = Some(rec);
+                    return Ok((record, true));
+                }
+                s
+            }
+        };
+        if rec.blocks.last().map(|b| b.iterations) != Some(summary.iterations) {
+            let Some(eval) = &summary.eval else {
+                rec.done = Some("the stage has no evaluation to judge it by".into());
+                rec.kept = Some(summary.iterations);
+                write_json(&path, &rec)?;
+                continue;
+            };
+            let best_before = rec.best().map(|b| b.score);
+            rec.blocks.push(Block {
+                iterations: summary.iterations,
+                score: skill_score(ctx.task, eval),
+                wall_s: summary.wall_s,
+            });
+            if best_before.is_none_or(|b| rec.blocks.last().is_some_and(|l| l.score >= b)) {
+                keep_files(dir, &dir.join(BEST))?;
+            }
+        }
+        match rec.decide() {
+            Decision::Train(_)
+                if !crate::rl::checkpoint::checkpoint_exists(
+                    &crate::ars::train::checkpoint_dir(dir),
+                ) =>
+            {
+                rec.done =
+                    Some("no checkpoint to train on from (a skill placed as a stage)".into());
+                rec.kept = Some(summary.iterations);
+            }
+            Decision::Train(to) => rec.training_to = Some(to),
+            Decision::Done { kept, why } => {
+                if kept != summary.iterations {
+                    keep_files(&dir.join(BEST), dir)?;
+                }
+                rec.done = Some(why);
+                rec.kept = Some(kept);
+            }
+        }
+        write_json(&path, &rec)?;
+        observer.extension(ctx.planned, &rec);
+    }
+}
+
+/// Copies a stage's policy file and summary from `from` into `to`.
+fn keep_files(from: &Path, to: &Path) -> Result<(), TrainError> {
+    std::fs::create_dir_all(to).map_err(|source| TrainError::Io {
+        path: to.to_path_buf(),
+        source,
+    })?;
+    for name in ["policy.arspol", "summary.json"] {
+        let src = from.join(name);
+        let bytes = std::fs::read(&src).map_err(|source| TrainError::Io { path: src, source })?;
+        agent::atomic_file::write(&to.join(name), &bytes).map_err(|e| TrainError::Io {
+            path: e.path,
+            source: e.source,
+        })?;
+    }
+    Ok(())
+}
+
+fn write_json(path: &Path, value: &impl Serialize) -> Result<(), TrainError> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| TrainError::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e),
+    })?;
+    agent::atomic_file::write(path, text.as_bytes()).map_err(|e| TrainError::Io {
+        path: e.path,
+        source: e.source,
+    })
 }
 
 /// The file the reference search writes into the pipeline's output.
@@ -384,19 +583,12 @@ fn stage_record(planned: &PlannedStage, summary: Option<TrainSummary>) -> StageR
         kind: format!("{:?}", planned.kind),
         seed: planned.seed,
         summary,
+        extension: None,
     }
 }
 
 fn write_record(out: &Path, record: &PipelineRecord) -> Result<(), TrainError> {
-    let path = out.join("pipeline.json");
-    let text = serde_json::to_string_pretty(record).map_err(|e| TrainError::Io {
-        path: path.clone(),
-        source: std::io::Error::other(e),
-    })?;
-    agent::atomic_file::write(&path, text.as_bytes()).map_err(|e| TrainError::Io {
-        path: e.path,
-        source: e.source,
-    })
+    write_json(&out.join("pipeline.json"), record)
 }
 
 /// The resolved run of one planned stage.
@@ -502,6 +694,7 @@ mod tests {
             student_learning_rate: None,
             student_final_learning_rate: None,
             tune_reference: None,
+            skill_extension: None,
         }
     }
 

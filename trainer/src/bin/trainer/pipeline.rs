@@ -109,8 +109,43 @@ impl trainer::ars::pipeline::Observer for StageBars {
 
     fn iteration(&mut self, p: &trainer::ars::train::Progress) {
         if let Some(bar) = &self.bar {
+            // An extended skill trains past the plan's iterations.
+            bar.set_length(p.total);
             bar.set_position(p.iteration);
             bar.set_message(progress_line(p));
+        }
+    }
+
+    fn extension(
+        &mut self,
+        stage: &trainer::ars::pipeline::PlannedStage,
+        record: &trainer::ars::extension::ExtensionRecord,
+    ) {
+        let Some(last) = record.blocks.last() else {
+            return;
+        };
+        let next = match (&record.done, record.training_to) {
+            (Some(why), _) => format!(
+                "done: {why}; keeps {} iterations",
+                record.kept.unwrap_or(last.iterations)
+            ),
+            (None, Some(to)) => format!("training on to {to} iterations"),
+            (None, None) => return,
+        };
+        if let Some(bar) = &self.bar {
+            bar.println(format!(
+                "{}: {:.1} % at {} iterations; {next}",
+                stage.name,
+                100.0 * last.score,
+                last.iterations
+            ));
+        } else {
+            println!(
+                "{}: {:.1} % at {} iterations; {next}",
+                stage.name,
+                100.0 * last.score,
+                last.iterations
+            );
         }
     }
 
