@@ -1,5 +1,6 @@
 //! The MCAP recorder: state, events and commands on json channels with their jsonschema (agent/schema/*.json), so
-//! Foxglove shows and plots them. zstd chunks are closed and flushed every `flush_every` (default 0.5 s) so that after
+//! Foxglove shows and plots them, and the robot in 3D on Foxglove's well-known protobuf schemas (frame transforms,
+//! scene). zstd chunks are closed and flushed every `flush_every` (default 0.5 s) so that after
 //! a `kill -9` the file reads back (with a streaming, summary-less reader) up to that long before the kill. Files rotate
 //! by size and age. A write error stops recording, reports the reason once through `on_stop`, and never blocks the
 //! caller: `record` only ever does a `try_send` into a bounded queue drained by the recorder's own thread.
@@ -21,34 +22,74 @@ pub enum Topic {
     Event,
     Command,
     CommandReply,
+    /// `foxglove.FrameTransforms`: world → base → every link, at the state rate.
+    Transforms,
+    /// `foxglove.SceneUpdate`: the robot's collision shapes in its link frames (latched: written again at the start
+    /// of every file).
+    Scene,
+    /// `foxglove.SceneUpdate`: the feet in contact, at the state rate.
+    Contacts,
 }
 
-const TOPICS: [(Topic, &str, &str, &[u8]); 4] = [
-    (
-        Topic::State,
-        "state",
-        "ars.StateMsg",
-        include_bytes!("../schema/state.json"),
-    ),
-    (
-        Topic::Event,
-        "event",
-        "ars.EventMsg",
-        include_bytes!("../schema/event.json"),
-    ),
-    (
-        Topic::Command,
-        "cmd",
-        "ars.CommandRequest",
-        include_bytes!("../schema/command_request.json"),
-    ),
-    (
-        Topic::CommandReply,
-        "cmd_reply",
-        "ars.CommandReply",
-        include_bytes!("../schema/command_reply.json"),
-    ),
-];
+/// One channel: its topic leaf, schema and message encoding.
+struct Channel {
+    topic: Topic,
+    leaf: &'static str,
+    schema_name: String,
+    schema_encoding: String,
+    schema: std::borrow::Cow<'static, [u8]>,
+    message_encoding: String,
+}
+
+/// Every channel of a log file: our JSON messages with their JSON Schemas (agent/schema/*.json), and Foxglove's
+/// well-known protobuf schemas for the 3D panel.
+fn channels_spec() -> Vec<Channel> {
+    let json = |topic, leaf, name: &str, schema: &'static [u8]| Channel {
+        topic,
+        leaf,
+        schema_name: name.into(),
+        schema_encoding: "jsonschema".into(),
+        schema: std::borrow::Cow::Borrowed(schema),
+        message_encoding: "json".into(),
+    };
+    let fx = |topic, leaf, s: sim::foxglove::SchemaInfo| Channel {
+        topic,
+        leaf,
+        schema_name: s.name,
+        schema_encoding: s.encoding,
+        schema: std::borrow::Cow::Owned(s.data),
+        message_encoding: s.message_encoding,
+    };
+    vec![
+        json(
+            Topic::State,
+            "state",
+            "ars.StateMsg",
+            include_bytes!("../schema/state.json"),
+        ),
+        json(
+            Topic::Event,
+            "event",
+            "ars.EventMsg",
+            include_bytes!("../schema/event.json"),
+        ),
+        json(
+            Topic::Command,
+            "cmd",
+            "ars.CommandRequest",
+            include_bytes!("../schema/command_request.json"),
+        ),
+        json(
+            Topic::CommandReply,
+            "cmd_reply",
+            "ars.CommandReply",
+            include_bytes!("../schema/command_reply.json"),
+        ),
+        fx(Topic::Transforms, "tf", sim::foxglove::transforms_schema()),
+        fx(Topic::Scene, "scene", sim::foxglove::scene_schema()),
+        fx(Topic::Contacts, "contacts", sim::foxglove::scene_schema()),
+    ]
+}
 
 /// Where and how to record.
 #[derive(Clone, Debug)]
@@ -86,7 +127,9 @@ pub type Opener = Box<dyn FnMut(&Path) -> io::Result<Box<dyn Sink>> + Send>;
 struct Rec {
     topic: Topic,
     log_time_ns: u64,
-    json: Vec<u8>,
+    payload: Vec<u8>,
+    /// Kept and written again at the start of every later file.
+    latch: bool,
 }
 
 /// State shared with the recorder thread.
@@ -175,6 +218,7 @@ impl Recorder {
                     opener,
                     status: st.clone(),
                     file: None,
+                    latched: Vec::new(),
                 };
                 if let Err(e) = w.run(rx) {
                     let reason = e.to_string();
@@ -201,15 +245,30 @@ impl Recorder {
         }
     }
 
-    /// Queues one JSON message; false (and a drop counted) if the queue is full or recording has stopped.
-    pub fn record(&self, topic: Topic, log_time_ns: u64, json: Vec<u8>) -> bool {
-        let sent = self.tx.as_ref().map(|tx| {
-            tx.try_send(Rec {
-                topic,
-                log_time_ns,
-                json,
-            })
-        });
+    /// Queues one message, encoded as its channel says (JSON, or protobuf for the Foxglove topics); false (and a
+    /// drop counted) if the queue is full or recording has stopped.
+    pub fn record(&self, topic: Topic, log_time_ns: u64, payload: Vec<u8>) -> bool {
+        self.send(Rec {
+            topic,
+            log_time_ns,
+            payload,
+            latch: false,
+        })
+    }
+
+    /// Like [`record`](Self::record), and the message is written again at the start of every later file (it
+    /// replaces an earlier latched one of its topic): what a viewer needs once per file, such as the scene.
+    pub fn latch(&self, topic: Topic, log_time_ns: u64, payload: Vec<u8>) -> bool {
+        self.send(Rec {
+            topic,
+            log_time_ns,
+            payload,
+            latch: true,
+        })
+    }
+
+    fn send(&self, rec: Rec) -> bool {
+        let sent = self.tx.as_ref().map(|tx| tx.try_send(rec));
         match sent {
             Some(Ok(())) => true,
             Some(Err(TrySendError::Full(_) | TrySendError::Disconnected(_))) | None => {
@@ -279,7 +338,8 @@ impl Seek for Counting {
 
 struct Open {
     writer: mcap::Writer<Counting>,
-    channels: [u16; TOPICS.len()],
+    /// MCAP channel id of each of [`channels`]' entries, by topic.
+    channels: Vec<(Topic, u16)>,
     len: Arc<AtomicU64>,
     opened: Instant,
     last_flush: Instant,
@@ -291,6 +351,7 @@ struct Worker {
     opener: Opener,
     status: Arc<Status>,
     file: Option<Open>,
+    latched: Vec<Rec>,
 }
 
 impl Worker {
@@ -307,7 +368,7 @@ impl Worker {
                 })
                 .unwrap_or(self.config.flush_every);
             match rx.recv_timeout(wait) {
-                Ok(rec) => self.write(&rec)?,
+                Ok(rec) => self.write(rec)?,
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => break,
             }
@@ -320,17 +381,30 @@ impl Worker {
         Ok(())
     }
 
-    fn write(&mut self, rec: &Rec) -> Result<(), RecorderError> {
+    fn write(&mut self, rec: Rec) -> Result<(), RecorderError> {
+        self.write_one(&rec)?;
+        if rec.latch {
+            self.latched.retain(|r| r.topic != rec.topic);
+            self.latched.push(rec);
+        }
+        Ok(())
+    }
+
+    fn write_one(&mut self, rec: &Rec) -> Result<(), RecorderError> {
         let f = self.file.as_mut().ok_or(RecorderError::NoFile)?;
-        let idx = TOPICS.iter().position(|t| t.0 == rec.topic).unwrap_or(0);
+        let channel_id = f
+            .channels
+            .iter()
+            .find(|(t, _)| *t == rec.topic)
+            .map_or(0, |(_, id)| *id);
         let header = mcap::records::MessageHeader {
-            channel_id: f.channels[idx],
+            channel_id,
             sequence: 0,
             log_time: rec.log_time_ns,
             publish_time: rec.log_time_ns,
         };
         f.writer
-            .write_to_known_channel(&header, &rec.json)
+            .write_to_known_channel(&header, &rec.payload)
             .map_err(RecorderError::Write)?;
         f.dirty = true;
         Ok(())
@@ -388,15 +462,25 @@ impl Worker {
             .library("ars-agent")
             .create(counting)
             .map_err(fail)?;
-        let mut channels = [0u16; TOPICS.len()];
-        for (i, (_, leaf, schema_name, schema)) in TOPICS.iter().enumerate() {
-            let schema_id = writer
-                .add_schema(schema_name, "jsonschema", schema)
+        let mut channels = Vec::new();
+        let mut schemas: Vec<(String, u16)> = Vec::new();
+        for c in channels_spec() {
+            // Channels that share a schema (the two scene updates) share its record.
+            let schema_id = match schemas.iter().find(|(n, _)| *n == c.schema_name) {
+                Some((_, id)) => *id,
+                None => {
+                    let id = writer
+                        .add_schema(&c.schema_name, &c.schema_encoding, &c.schema)
+                        .map_err(fail)?;
+                    schemas.push((c.schema_name.clone(), id));
+                    id
+                }
+            };
+            let topic = format!("ars/robot/{}/{}", self.config.prefix, c.leaf);
+            let id = writer
+                .add_channel(schema_id, &topic, &c.message_encoding, &BTreeMap::new())
                 .map_err(fail)?;
-            let topic = format!("ars/robot/{}/{leaf}", self.config.prefix);
-            channels[i] = writer
-                .add_channel(schema_id, &topic, "json", &BTreeMap::new())
-                .map_err(fail)?;
+            channels.push((c.topic, id));
         }
         *self.status.active.lock().unwrap_or_else(|e| e.into_inner()) = Some(name);
         let now = Instant::now();
@@ -408,6 +492,16 @@ impl Worker {
             last_flush: now,
             dirty: false,
         });
+        let now_ns = now_ns();
+        for i in 0..self.latched.len() {
+            let rec = Rec {
+                topic: self.latched[i].topic,
+                log_time_ns: now_ns,
+                payload: self.latched[i].payload.clone(),
+                latch: true,
+            };
+            self.write_one(&rec)?;
+        }
         Ok(())
     }
 }

@@ -11,7 +11,7 @@ use agent::net_config::NetConfig;
 use agent::protocol::{CommandResult, ErrorCode, RefusalCode, RobotId, WireCommand};
 
 mod common;
-use common::mcap::python_read;
+use common::mcap::{python_read, python_read_foxglove};
 use common::net::{self, rid, start_node};
 
 const WIDE: [usize; 5] = [45, 512, 256, 128, 12];
@@ -375,8 +375,11 @@ async fn an_unfinished_log_is_recovered_at_start_and_the_active_one_pulls_as_a_f
     );
     let net = NetConfig::loopback(&[&ep], &[]);
     let log_dir = logs.path().to_path_buf();
-    let node = start_node("r1", net, Arc::new(FakeLink::new("p0")), |c| {
-        c.log_dir = Some(log_dir)
+    let description = Arc::new(sim::Robot::aidin8().expect("aidin8"));
+    let with_description = description.clone();
+    let node = start_node("r1", net, Arc::new(FakeLink::new("p0")), move |c| {
+        c.log_dir = Some(log_dir);
+        c.description = Some(with_description);
     })
     .await;
     // Recovered before recording started: the two flushed chunks' 20 messages, readable by the standard reader.
@@ -405,5 +408,33 @@ async fn an_unfinished_log_is_recovered_at_start_and_the_active_one_pulls_as_a_f
     assert!(read["topics"]
         .as_array()
         .is_some_and(|t| t.iter().any(|t| t == "ars/robot/r1/state")));
+
+    // Foxglove draws it: every message decodes with Foxglove's published schemas; a transform for every link of
+    // one tree under `world`, at the state rate; the scene draws every link that has a shape, in the link's frame.
+    let fx = python_read_foxglove(&dest).expect("every message decodes");
+    let states = fx["ars/robot/r1/state"]["messages"].as_u64().unwrap_or(0);
+    let tf = &fx["ars/robot/r1/tf"];
+    assert_eq!(tf["messages"].as_u64(), Some(states), "{fx}");
+    let frames = tf["frames"].as_object().expect("frames");
+    let kin = sim::Kinematics::new(&description);
+    assert_eq!(frames.len(), kin.len());
+    let roots: Vec<_> = frames.iter().filter(|(_, p)| *p == "world").collect();
+    assert_eq!(roots.len(), 1, "{frames:?}");
+    assert!(frames
+        .values()
+        .all(|p| p == "world" || frames.contains_key(p.as_str().unwrap_or(""))));
+    let scene = &fx["ars/robot/r1/scene"];
+    assert_eq!(scene["messages"], 1, "the scene once per file: {fx}");
+    let drawn = (0..kin.len())
+        .filter(|&l| !description.link_shapes(l).is_empty())
+        .count();
+    assert_eq!(scene["entities"].as_array().map(Vec::len), Some(drawn));
+    assert!(scene["frames"].as_array().is_some_and(|f| f
+        .iter()
+        .all(|f| frames.contains_key(f.as_str().unwrap_or("")))));
+    assert_eq!(
+        fx["ars/robot/r1/contacts"]["messages"].as_u64(),
+        Some(states)
+    );
     node.close().await.expect("close");
 }

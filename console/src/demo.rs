@@ -236,6 +236,7 @@ impl DemoFleet {
             );
             config.state_hz = opts.state_hz;
             config.log_dir = opts.log_dir.as_ref().map(|d| d.join(id));
+            config.description = Some(model.clone());
             match Node::start(config, handle.clone()).await {
                 Ok(node) => {
                     self.agents.push(SimAgent {

@@ -18,12 +18,22 @@ struct Step {
 /// A collision primitive in its link's frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Primitive {
-    Sphere { radius: f32 },
+    Sphere {
+        radius: f32,
+    },
     /// Along the local z axis from −half_length to +half_length (the pose is turned so).
-    Capsule { half_length: f32, radius: f32 },
-    Cuboid { half_extents: [f32; 3] },
+    Capsule {
+        half_length: f32,
+        radius: f32,
+    },
+    Cuboid {
+        half_extents: [f32; 3],
+    },
     /// Along the local z axis (the pose is turned so).
-    Cylinder { half_height: f32, radius: f32 },
+    Cylinder {
+        half_height: f32,
+        radius: f32,
+    },
 }
 
 /// One collision shape of a link.
@@ -113,9 +123,9 @@ impl Kinematics {
         out.resize(self.links, Pose::IDENTITY);
         out[self.base] = *base;
         for s in &self.steps {
-            let turn = s
-                .joint
-                .map_or(Rotation::IDENTITY, |j| Rotation::from_axis_angle(Vector::X, q[j]));
+            let turn = s.joint.map_or(Rotation::IDENTITY, |j| {
+                Rotation::from_axis_angle(Vector::X, q[j])
+            });
             out[s.child] = s.frame1 * Pose::from_rotation(turn) * s.frame2_inv;
         }
     }
@@ -202,7 +212,11 @@ mod tests {
             let robot =
                 Arc::new(Robot::load(Robot::shipped_dir().join(format!("{name}.toml"))).unwrap());
             let kin = Kinematics::new(&robot);
-            assert_eq!(kin.parents().iter().filter(|p| p.is_none()).count(), 1, "{name}");
+            assert_eq!(
+                kin.parents().iter().filter(|p| p.is_none()).count(),
+                1,
+                "{name}"
+            );
             for _ in 0..5 {
                 let q: [f32; NUM_JOINTS] = std::array::from_fn(|j| {
                     let (lo, hi) = robot.start_range(j);
@@ -248,7 +262,8 @@ mod tests {
         for name in ["aidin8", "a1", "anymal_b"] {
             let robot = Robot::load(Robot::shipped_dir().join(format!("{name}.toml"))).unwrap();
             let kin = Kinematics::new(&robot);
-            let shapes: Vec<LinkShape> = (0..kin.len()).flat_map(|l| robot.link_shapes(l)).collect();
+            let shapes: Vec<LinkShape> =
+                (0..kin.len()).flat_map(|l| robot.link_shapes(l)).collect();
             assert_eq!(shapes.iter().filter(|s| s.foot).count(), 4, "{name}");
             assert!(shapes
                 .iter()

@@ -8,6 +8,8 @@ pub mod disturbance;
 pub mod env;
 pub mod env_batch;
 pub mod error;
+#[cfg(feature = "foxglove")]
+pub mod foxglove;
 pub mod init_state;
 pub mod kinematics;
 pub mod observation;

@@ -152,6 +152,7 @@ fn main() -> Result<()> {
     let mut config = NodeConfig::new(robot.clone(), spec, net);
     config.state_hz = args.state_hz;
     config.log_dir = args.log_dir.clone();
+    config.description = Some(model.clone());
     config.trusted_keys = trusted;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)

@@ -22,7 +22,7 @@ use zenoh::query::Query;
 
 use crate::lease::LeaseTable;
 use crate::link::{EventKind, RobotLink};
-use crate::mcap_recorder::{Recorder, RecorderConfig, Topic};
+use crate::mcap_recorder::{now_ns, Recorder, RecorderConfig, Topic};
 use crate::net_config::{NetConfig, NetError};
 use crate::policy::{RobotSpec, TrustedKeys};
 use crate::protocol::{
@@ -49,6 +49,9 @@ pub struct NodeConfig {
     pub log_dir: Option<PathBuf>,
     /// Recorder rotation and flush settings (its `dir` and `prefix` are taken from `log_dir` and `robot`).
     pub recorder: Option<RecorderConfig>,
+    /// The robot's description: with it the logs also carry the robot in 3D (Foxglove frame transforms from its
+    /// kinematics, its collision shapes, the feet in contact); without it the JSON channels alone.
+    pub description: Option<Arc<sim::Robot>>,
     /// Longest a runtime call may take.
     pub link_timeout: Duration,
     /// Furthest ahead a request's expiry may be (bounds how long a captured request stays replayable).
@@ -65,6 +68,7 @@ impl NodeConfig {
             state_hz: 50.0,
             log_dir: None,
             recorder: None,
+            description: None,
             link_timeout: Duration::from_millis(500),
             max_expiry_ahead_ms: 30_000,
         }
@@ -193,6 +197,18 @@ impl Node {
             .map_err(declare_err("event publisher"))?;
         let period = Duration::from_secs_f64(1.0 / config.state_hz);
         let sh = shared.clone();
+        let mut view = config
+            .description
+            .as_ref()
+            .filter(|_| shared.recorder.is_some())
+            .map(|d| sim::foxglove::RobotView::new(d, &robot.to_string()));
+        if let (Some(v), Some(r)) = (&view, &shared.recorder) {
+            r.latch(
+                Topic::Scene,
+                now_ns(),
+                v.scene(now_ns(), &sim::Terrain::Flat),
+            );
+        }
         tasks.push(tokio::spawn(async move {
             let mut tick = tokio::time::interval(period);
             tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
@@ -210,6 +226,12 @@ impl Node {
                 seq += 1;
                 let bytes = encode(&msg);
                 sh.record(Topic::State, &bytes);
+                if let (Some(v), Some(r)) = (view.as_mut(), &sh.recorder) {
+                    let (t, s) = (now_ns(), &msg.state);
+                    let base = sim::foxglove::base_pose(s.base_pos, s.base_quat);
+                    r.record(Topic::Transforms, t, v.transforms(t, &base, &s.q));
+                    r.record(Topic::Contacts, t, v.contacts(t, &base, &s.q, &s.contacts));
+                }
                 // A failed put (session closing) is not the loop's business; the next tick tries again.
                 let _ = state_pub.put(bytes).await;
             }

@@ -23,3 +23,25 @@ pub fn python_read(path: &Path) -> Result<serde_json::Value, String> {
         Err(stderr)
     }
 }
+
+/// Every message of a log decoded as Foxglove would (`tests/support/read_foxglove.py`): per topic its count and,
+/// for the Foxglove channels, frames and scene entities; or the decoder's error. `.ci/run` installs the packages.
+pub fn python_read_foxglove(path: &Path) -> Result<serde_json::Value, String> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/read_foxglove.py");
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg(path)
+        .output()
+        .expect("python3 runs");
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(
+        !stderr.contains("No module named"),
+        "the tests need python3 -m pip install mcap==1.6.0 mcap-protobuf-support==0.6.0 \
+         foxglove-schemas-protobuf==0.4.0: {stderr}"
+    );
+    if out.status.success() {
+        Ok(serde_json::from_slice(&out.stdout).expect("the script prints JSON"))
+    } else {
+        Err(stderr)
+    }
+}
