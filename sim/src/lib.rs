@@ -7,6 +7,8 @@ pub mod action;
 pub mod disturbance;
 pub mod env;
 pub mod env_batch;
+#[cfg(feature = "foxglove")]
+pub mod episode_log;
 pub mod error;
 #[cfg(feature = "foxglove")]
 pub mod foxglove;

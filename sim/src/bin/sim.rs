@@ -1,7 +1,9 @@
-//! `sim drop`: drops the robot from a chosen posture and writes an animated GIF of what happens.
+//! `sim drop`: drops the robot from a chosen posture and writes an animated GIF of what happens, and with `--mcap` a
+//! log that Foxglove's 3D panel draws.
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
+use sim::episode_log::EpisodeLog;
 use sim::render::{overlay_text, render, Camera, GifWriter, TextStyle};
 use sim::scene::scene_of;
 use sim::{
@@ -42,6 +44,9 @@ enum Command {
         seconds: f32,
         #[arg(long, default_value = "drop.gif")]
         out: PathBuf,
+        /// Also write the drop as an MCAP log at 50 Hz (state, frame transforms, scene, contacts) for Foxglove.
+        #[arg(long)]
+        mcap: Option<PathBuf>,
         /// Where torques are clipped: `ideal` (each joint) or `motor` (each motor through the torque map);
         /// default: the TOML's `actuators.model`, else `motor` where it has a torque map.
         #[arg(long)]
@@ -59,6 +64,7 @@ fn main() -> Result<()> {
         stairs,
         seconds,
         out,
+        mcap,
         actuators,
     } = Cli::parse().command;
     let mut robot = Robot::load(&robot)?;
@@ -99,6 +105,20 @@ fn main() -> Result<()> {
         Vector::new(0.0, 0.0, terrain.height_at(0.0, 0.0) + height),
         rot,
     );
+    let mut log = match &mcap {
+        Some(path) => {
+            let file = std::fs::File::create(path)
+                .with_context(|| format!("creating {}", path.display()))?;
+            Some(EpisodeLog::create(
+                std::io::BufWriter::new(file),
+                &robot,
+                "drop",
+                &terrain,
+                0,
+            )?)
+        }
+        None => None,
+    };
     let mut world = World::new(
         robot,
         terrain,
@@ -113,6 +133,8 @@ fn main() -> Result<()> {
         .with_context(|| format!("creating {}", out.display()))?;
     let steps_per_frame = (1.0 / (fps * world.dt())).round() as usize;
     let frames = (seconds * fps).round() as usize;
+    // The log at 50 Hz, the agent's state rate.
+    let log_every = ((1.0 / (50.0 * world.dt())).round() as usize).max(1);
     for frame in 0..frames {
         let s = world.state();
         let target = nalgebra::Point3::new(s.base_pos[0], s.base_pos[1], 0.48 * scale);
@@ -124,13 +146,20 @@ fn main() -> Result<()> {
         );
         overlay_text(&mut img, 6, 6, &caption, &TextStyle::default());
         gif.push(&img)?;
-        for _ in 0..steps_per_frame {
+        for step in 0..steps_per_frame {
+            if let (Some(log), true) = (log.as_mut(), step % log_every == 0) {
+                log.record((world.time() * 1e9) as u64, &world.state())?;
+            }
             if let Err(f) = world.step() {
                 bail!("physics fault {f:?} at t={:.3}s", world.time());
             }
         }
     }
     gif.finish()?;
+    if let (Some(log), Some(path)) = (log, &mcap) {
+        log.finish()?;
+        println!("wrote {}", path.display());
+    }
     let s = world.state();
     println!(
         "wrote {} ({frames} frames); final base height {:.3} m, upright {}",
