@@ -14,6 +14,7 @@ use sim::{
     Env, EnvConfig, InitConfig, InitKind, ObsNoise, Randomization, Robot, TerrainConfig,
     ACTION_DIM, NUM_JOINTS, OBS_DIM,
 };
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -225,12 +226,33 @@ struct Episode {
     qdd: Moments,
 }
 
+/// Which evaluation episodes [`evaluate_recording`] writes as logs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Recording {
+    pub dir: PathBuf,
+    /// Every episode, not only those that did not recover.
+    pub all: bool,
+}
+
+/// The state rate of a recorded episode (Hz): the agent's.
+pub const RECORD_HZ: f32 = 50.0;
+
+/// A recorded episode that could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {source}", path.display())]
+pub struct RecordError {
+    pub path: PathBuf,
+    #[source]
+    pub source: Box<dyn std::error::Error + Send + Sync>,
+}
+
 fn run_episode<A: Act>(
     controller: &A,
     robot: &Arc<Robot>,
     env_cfg: &Arc<EnvConfig>,
     cfg: &EvalConfig,
     i: usize,
+    mut trace: Option<&mut Vec<sim::RobotState>>,
 ) -> Episode {
     let mut env = Env::new(
         robot.clone(),
@@ -252,7 +274,11 @@ fn run_episode<A: Act>(
     let (mut action_rate, mut qdd) = (Moments::default(), Moments::default());
     let kick_step = cfg.kick.as_ref().map(|k| (k.at / dt).round() as usize);
     let (mut hip_exceeded, mut leg_steps, mut last_k) = (0u64, 0u64, 0usize);
+    let trace_every = ((1.0 / (RECORD_HZ * dt)).round() as usize).max(1);
     for k in 0..steps {
+        if let (Some(t), true) = (trace.as_deref_mut(), k % trace_every == 0) {
+            t.push(*env.state());
+        }
         if kick_step == Some(k) {
             if let Some(kick) = &cfg.kick {
                 kick.disturbance.apply(env.world_mut());
@@ -318,6 +344,28 @@ fn run_episode<A: Act>(
 
 /// Runs `cfg.episodes` episodes in parallel (each its own seed, no randomisation or pushes, sensor noise on).
 pub fn evaluate<A: Act>(controller: &A, robot: Arc<Robot>, cfg: &EvalConfig) -> EvalReport {
+    match evaluate_recording(controller, robot, cfg, None) {
+        Ok((report, _)) => report,
+        // Nothing is written without a recording.
+        Err(e) => unreachable!("{e}"),
+    }
+}
+
+/// [`evaluate`], and with `recording` each episode that did not recover (or every one) written as an MCAP log
+/// Foxglove draws (`sim::episode_log`: state, transforms, scene, contacts at [`RECORD_HZ`]), named
+/// `episode-<i>-seed-<seed>.mcap`. Returns the report and the files written.
+pub fn evaluate_recording<A: Act>(
+    controller: &A,
+    robot: Arc<Robot>,
+    cfg: &EvalConfig,
+    recording: Option<&Recording>,
+) -> Result<(EvalReport, Vec<PathBuf>), RecordError> {
+    if let Some(r) = recording {
+        std::fs::create_dir_all(&r.dir).map_err(|e| RecordError {
+            path: r.dir.clone(),
+            source: Box::new(e),
+        })?;
+    }
     let one_hot = |k: InitKind| if cfg.init == k { 1.0 } else { 0.0 };
     let env_cfg = Arc::new(EnvConfig {
         // The loop below runs window + hold; the environment's own time limit is the same, so nothing is cut.
@@ -337,10 +385,32 @@ pub fn evaluate<A: Act>(controller: &A, robot: Arc<Robot>, cfg: &EvalConfig) -> 
         noise: ObsNoise::default(),
         ..Default::default()
     });
-    let episodes: Vec<Episode> = (0..cfg.episodes)
+    let terrain_seed = |i: usize| cfg.seed.wrapping_add(i as u64);
+    let run: Vec<(Episode, Option<Result<PathBuf, RecordError>>)> = (0..cfg.episodes)
         .into_par_iter()
-        .map(|i| run_episode(controller, &robot, &env_cfg, cfg, i))
+        .map(|i| {
+            let mut trace = recording.map(|_| Vec::new());
+            let e = run_episode(controller, &robot, &env_cfg, cfg, i, trace.as_mut());
+            let file = match (recording, trace) {
+                (Some(r), Some(t)) if r.all || e.recovered_at.is_none() => {
+                    let path = r
+                        .dir
+                        .join(format!("episode-{i}-seed-{}.mcap", terrain_seed(i)));
+                    Some(write_episode(&path, &robot, &env_cfg, terrain_seed(i), &t).map(|_| path))
+                }
+                _ => None,
+            };
+            (e, file)
+        })
         .collect();
+    let mut files = Vec::new();
+    let mut episodes = Vec::with_capacity(run.len());
+    for (e, file) in run {
+        if let Some(f) = file {
+            files.push(f?);
+        }
+        episodes.push(e);
+    }
     let times: Vec<f64> = episodes
         .iter()
         .filter_map(|e| e.recovered_at.map(f64::from))
@@ -355,7 +425,7 @@ pub fn evaluate<A: Act>(controller: &A, robot: Arc<Robot>, cfg: &EvalConfig) -> 
             (a.merge(e.action_rate), q.merge(e.qdd))
         });
     let up: Vec<&Episode> = episodes.iter().filter(|e| e.ended_up).collect();
-    EvalReport {
+    let report = EvalReport {
         config: cfg.clone(),
         successes,
         success_rate: successes as f64 / cfg.episodes.max(1) as f64,
@@ -375,7 +445,37 @@ pub fn evaluate<A: Act>(controller: &A, robot: Arc<Robot>, cfg: &EvalConfig) -> 
         standing_height: f64::from(robot.pd_standing_height()),
         final_posture_rms: Summary::of(up.iter().map(|e| f64::from(e.end_posture_rms)).collect()),
         actuators: Some(robot.actuators().model),
+    };
+    Ok((report, files))
+}
+
+/// One episode's states as a log, on the terrain its environment built from `seed`.
+fn write_episode(
+    path: &Path,
+    robot: &Robot,
+    env_cfg: &EnvConfig,
+    seed: u64,
+    trace: &[sim::RobotState],
+) -> Result<(), RecordError> {
+    let err = |e: Box<dyn std::error::Error + Send + Sync>| RecordError {
+        path: path.to_path_buf(),
+        source: e,
+    };
+    let file = std::fs::File::create(path).map_err(|e| err(Box::new(e)))?;
+    let terrain = sim::Terrain::new(&env_cfg.terrain, seed);
+    let mut log = sim::episode_log::EpisodeLog::create(
+        std::io::BufWriter::new(file),
+        robot,
+        "eval",
+        &terrain,
+        0,
+    )
+    .map_err(|e| err(Box::new(e)))?;
+    for s in trace {
+        log.record((s.time * 1e9) as u64, s)
+            .map_err(|e| err(Box::new(e)))?;
     }
+    log.finish().map_err(|e| err(Box::new(e)))
 }
 
 impl EvalReport {

@@ -6,7 +6,7 @@ use clap::ValueEnum;
 use sim::{InitKind, Robot, TerrainConfig};
 use std::path::PathBuf;
 use std::sync::Arc;
-use trainer::ars::eval::{evaluate, EvalConfig};
+use trainer::ars::eval::{evaluate_recording, EvalConfig};
 use trainer::ars::policy_io::robot_spec;
 use trainer::reference::roll_over::{RollOver, RollOverConfig};
 use trainer::reference::scripted::{balance_tracker, limp, Balance};
@@ -130,6 +130,12 @@ pub struct EvalCmd {
     /// Also write the report as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Write every episode that did not recover as an MCAP log here (`episode-<i>-seed-<seed>.mcap`), for
+    /// Foxglove's 3D panel; with `--record-all`, every episode.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    #[arg(long, requires = "record")]
+    record_all: bool,
     #[arg(long, default_value_os_t = Robot::default_toml())]
     robot: PathBuf,
 }
@@ -161,13 +167,22 @@ impl EvalCmd {
             engine,
             actuators,
             json,
+            record,
+            record_all,
             robot,
         } = self;
+        let recording = record.map(|dir| trainer::ars::eval::Recording {
+            dir,
+            all: record_all,
+        });
 
         if episodes == 0 {
             bail!("--episodes must be at least 1");
         }
         if engine == Engine::Mujoco {
+            if recording.is_some() {
+                bail!("--record writes rapier's episodes: leave it out with --engine mujoco");
+            }
             let Some(policy) = policy else {
                 bail!("--engine mujoco judges a policy file: give --policy");
             };
@@ -266,8 +281,7 @@ impl EvalCmd {
                     None => RollOverConfig::default(),
                 };
                 let r = RollOver::new(config, &robot).map_err(anyhow::Error::msg)?;
-                let report = evaluate(&r, robot, &cfg);
-                return finish_eval(&report, json.as_deref());
+                return finish_eval(&r, robot, &cfg, recording.as_ref(), json.as_deref());
             }
             (None, Some(Scripted::TiltSwitch)) => {
                 let load = |path: &PathBuf| {
@@ -280,12 +294,17 @@ impl EvalCmd {
                 };
                 let sw = TiltSwitch::new(load(&selfright)?, load(&standup)?, config)
                     .map_err(|e| anyhow!("--enter-deg, --leave-deg: {e}"))?;
-                let report = evaluate(&sw, robot, &cfg);
-                return finish_eval(&report, json.as_deref());
+                return finish_eval(&sw, robot, &cfg, recording.as_ref(), json.as_deref());
             }
             (None, None) => bail!("give --policy or --scripted"),
         };
-        finish_eval(&evaluate(&controller, robot, &cfg), json.as_deref())
+        finish_eval(
+            &controller,
+            robot,
+            &cfg,
+            recording.as_ref(),
+            json.as_deref(),
+        )
     }
 }
 
@@ -312,11 +331,24 @@ enum Scripted {
 }
 
 /// Prints an evaluation's table and writes its JSON when asked.
+/// Evaluates, prints the table, writes the JSON and the recorded episodes.
 fn finish_eval(
-    report: &trainer::ars::eval::EvalReport,
+    controller: &impl trainer::act::Act,
+    robot: Arc<Robot>,
+    cfg: &EvalConfig,
+    recording: Option<&trainer::ars::eval::Recording>,
     json: Option<&std::path::Path>,
 ) -> Result<()> {
+    let (report, files) = evaluate_recording(controller, robot, cfg, recording)?;
+    let report = &report;
     print!("{}", report.table());
+    if let Some(r) = recording {
+        println!(
+            "recorded {} episode(s) in {} (open in Foxglove: a 3D panel, frame `world`)",
+            files.len(),
+            r.dir.display()
+        );
+    }
     match json {
         Some(path) => write_json(path, serde_json::to_string_pretty(report)?),
         None => Ok(()),
