@@ -14,6 +14,8 @@ pub mod error;
 pub mod foxglove;
 pub mod init_state;
 pub mod kinematics;
+#[cfg(feature = "foxglove")]
+pub mod log_view;
 pub mod observation;
 pub mod pd;
 pub mod randomization;

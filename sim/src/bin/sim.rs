@@ -52,9 +52,72 @@ enum Command {
         #[arg(long)]
         actuators: Option<sim::pd::ActuatorModel>,
     },
+    /// Draw an MCAP log's 3D channels (an agent's, `drop --mcap`'s, `trainer eval --record`'s) as a GIF: only
+    /// what the log holds, as Foxglove's 3D panel gets it.
+    View {
+        log: PathBuf,
+        #[arg(long, default_value = "view.gif")]
+        out: PathBuf,
+        /// Frames per second of the GIF (every transforms message at most).
+        #[arg(long, default_value_t = 25.0)]
+        fps: f32,
+        /// Camera distance (m) from the robot's base.
+        #[arg(long, default_value_t = 2.6)]
+        distance: f32,
+    },
 }
 
 fn main() -> Result<()> {
+    match Cli::parse().command {
+        Command::View {
+            log,
+            out,
+            fps,
+            distance,
+        } => view(&log, &out, fps, distance),
+        drop @ Command::Drop { .. } => run_drop(drop),
+    }
+}
+
+fn view(log: &std::path::Path, out: &std::path::Path, fps: f32, distance: f32) -> Result<()> {
+    if !(fps.is_finite() && fps > 0.0 && fps <= 100.0) {
+        bail!("--fps must be in (0, 100], got {fps}");
+    }
+    if !(distance.is_finite() && distance > 0.0) {
+        bail!("--distance must be a positive number of metres, got {distance}");
+    }
+    let bytes = std::fs::read(log).with_context(|| format!("reading {}", log.display()))?;
+    let frames =
+        sim::log_view::frames(&bytes).with_context(|| format!("drawing {}", log.display()))?;
+    let (w, h) = (320, 240);
+    let mut gif =
+        GifWriter::create(out, w, h, fps).with_context(|| format!("creating {}", out.display()))?;
+    let t0 = frames[0].time_ns;
+    let mut next = t0;
+    for (i, f) in frames.iter().enumerate() {
+        // A sample within a millisecond of its frame's time is that frame's (sim clocks are sums of floats).
+        if f.time_ns + 1_000_000 < next {
+            continue;
+        }
+        next += (1e9 / fps) as u64;
+        let target = nalgebra::Point3::new(f.base.x, f.base.y, 0.48 * distance / 4.1);
+        let cam = Camera::following(target, distance, -60.0 + i as f32 * 0.2, 18.0, w, h);
+        let mut img = render(&f.scene, &cam);
+        let caption = format!("t={:.2}s", (f.time_ns - t0) as f64 * 1e-9);
+        overlay_text(&mut img, 6, 6, &caption, &TextStyle::default());
+        gif.push(&img)?;
+    }
+    let n = gif.frame_count();
+    gif.finish()?;
+    println!(
+        "wrote {} ({n} frames from {} transforms)",
+        out.display(),
+        frames.len()
+    );
+    Ok(())
+}
+
+fn run_drop(command: Command) -> Result<()> {
     let Command::Drop {
         robot,
         roll,
@@ -66,7 +129,10 @@ fn main() -> Result<()> {
         out,
         mcap,
         actuators,
-    } = Cli::parse().command;
+    } = command
+    else {
+        unreachable!("run_drop is given the drop command");
+    };
     let mut robot = Robot::load(&robot)?;
     if let Some(model) = actuators {
         robot = robot.with_actuator_model(model)?;
