@@ -73,6 +73,16 @@ pub struct Snapshot {
     pub tau: [f32; JOINTS],
     pub contacts: [bool; FEET],
     pub loop_stats: LoopStats,
+    /// The joint targets sent at this tick (rad): what the servos were commanded, beside the measured `q`. Absent
+    /// in payloads of agents before it (read as zeros).
+    #[serde(default)]
+    pub q_des: [f32; JOINTS],
+    /// Base linear and angular velocity (m/s, rad/s, base frame): with pose, `q` and `qd` the whole state, so a
+    /// recorded instant can be rebuilt in the simulator. Absent before (zeros).
+    #[serde(default)]
+    pub lin_vel: [f32; 3],
+    #[serde(default)]
+    pub ang_vel: [f32; 3],
 }
 
 impl Default for Snapshot {
@@ -91,6 +101,9 @@ impl Default for Snapshot {
             tau: [0.0; JOINTS],
             contacts: [false; FEET],
             loop_stats: LoopStats::default(),
+            q_des: [0.0; JOINTS],
+            lin_vel: [0.0; 3],
+            ang_vel: [0.0; 3],
         }
     }
 }
@@ -171,4 +184,20 @@ pub trait RobotLink: Send + Sync + 'static {
     fn rollback_policy(&self, timeout: Duration) -> Result<Applied, Refusal>;
     /// Id of the running policy.
     fn policy_id(&self) -> String;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_snapshot_from_before_the_commanded_angles_and_velocities_still_decodes() {
+        let mut old = serde_json::to_value(Snapshot::default()).unwrap();
+        let fields = old.as_object_mut().unwrap();
+        for f in ["q_des", "lin_vel", "ang_vel"] {
+            assert!(fields.remove(f).is_some(), "{f} is on the wire");
+        }
+        let back: Snapshot = serde_json::from_value(old).unwrap();
+        assert_eq!(back, Snapshot::default());
+    }
 }

@@ -131,6 +131,9 @@ impl RobotLink for RuntimeHandle {
                 period_max_us: s.stats.max_us,
                 missed_deadlines: s.stats.missed_deadlines,
             },
+            q_des: s.q_des,
+            lin_vel: st.lin_vel,
+            ang_vel: st.ang_vel,
         }
     }
 

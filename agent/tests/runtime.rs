@@ -317,6 +317,18 @@ fn stand_interpolates_to_the_standing_posture() {
         assert!((done.state.q[j] - want).abs() < 0.15, "joint {j}: {done:?}");
     }
     assert!(done.state.height > 0.5, "{}", done.state.height);
+    // The wire's snapshot carries the commanded angles beside the measured ones, and the base's velocities.
+    let wire = agent::link::RobotLink::snapshot(&h);
+    for (j, want) in standing.iter().enumerate() {
+        assert!((wire.q_des[j] - want).abs() < 0.03, "joint {j}: {wire:?}");
+    }
+    assert!(
+        wire.lin_vel
+            .iter()
+            .chain(&wire.ang_vel)
+            .all(|v| v.is_finite() && v.abs() < 1.0),
+        "standing still: {wire:?}"
+    );
 }
 
 /// Sim in the loop: the mode and timing behaviour of a drop onto the back and a recovery attempt with an untrained
