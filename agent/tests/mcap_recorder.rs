@@ -157,8 +157,11 @@ fn a_killed_writer_loses_at_most_a_second() {
         serde_json::json!([
             "ars/robot/r1/cmd",
             "ars/robot/r1/cmd_reply",
+            "ars/robot/r1/contacts",
             "ars/robot/r1/event",
-            "ars/robot/r1/state"
+            "ars/robot/r1/scene",
+            "ars/robot/r1/state",
+            "ars/robot/r1/tf"
         ])
     );
     // Nothing is left to recover, and the temporary file is gone.
