@@ -48,7 +48,15 @@ fn imitation_losses(run: &std::path::Path) -> Vec<f64> {
 fn the_pipeline_runs_every_stage_skips_finished_ones_and_resumes_a_stopped_one() {
     let out = std::env::temp_dir().join(format!("ars-pipeline-test-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let preset = Preset::resolve("tiny").unwrap();
+    let mut preset = Preset::resolve("tiny").unwrap();
+    // Skills judged after their 2 iterations and, under target (100 % of one episode), trained on in blocks of 1.
+    preset.pipeline.as_mut().unwrap().skill_extension =
+        Some(trainer::ars::extension::SkillExtension {
+            target: 1.0,
+            block: 1,
+            min_gain: 0.0,
+            max_iterations: 4,
+        });
     let sizes = preset.pipeline.clone().unwrap();
     let robot = Arc::new(Robot::aidin8().unwrap());
     let stages = plan(&sizes);
@@ -89,8 +97,8 @@ fn the_pipeline_runs_every_stage_skips_finished_ones_and_resumes_a_stopped_one()
     .unwrap();
     assert_eq!((tuned.robot.as_str(), tuned.steps.len()), ("aidin8", 1));
 
-    // Each skill was judged after its planned iterations and, under target, trained on block by block (`tiny`:
-    // target 100 % of one episode, blocks of 1, up to 4); the stage keeps the best of what it evaluated.
+    // Each skill was judged after its planned iterations and, under target, trained on block by block (target
+    // 100 % of one episode, blocks of 1, up to 4); the stage keeps the best of what it evaluated.
     for skill in ["standup", "selfright"] {
         let dir = out.join(skill);
         let ext: trainer::ars::extension::ExtensionRecord = serde_json::from_str(

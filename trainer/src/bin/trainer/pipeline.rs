@@ -132,20 +132,16 @@ impl trainer::ars::pipeline::Observer for StageBars {
             (None, Some(to)) => format!("training on to {to} iterations"),
             (None, None) => return,
         };
-        if let Some(bar) = &self.bar {
-            bar.println(format!(
-                "{}: {:.1} % at {} iterations; {next}",
-                stage.name,
-                100.0 * last.score,
-                last.iterations
-            ));
-        } else {
-            println!(
-                "{}: {:.1} % at {} iterations; {next}",
-                stage.name,
-                100.0 * last.score,
-                last.iterations
-            );
+        let line = format!(
+            "{}: {:.1} % at {} iterations; {next}",
+            stage.name,
+            100.0 * last.score,
+            last.iterations
+        );
+        // Printed beside the bar, and also when the bar is hidden (output not a terminal: a log file).
+        match &self.bar {
+            Some(bar) => bar.suspend(|| println!("{line}")),
+            None => println!("{line}"),
         }
     }
 
