@@ -414,7 +414,12 @@ async fn an_unfinished_log_is_recovered_at_start_and_the_active_one_pulls_as_a_f
     let fx = python_read_foxglove(&dest).expect("every message decodes");
     let states = fx["ars/robot/r1/state"]["messages"].as_u64().unwrap_or(0);
     let tf = &fx["ars/robot/r1/tf"];
-    assert_eq!(tf["messages"].as_u64(), Some(states), "{fx}");
+    // The pulled copy of the active file can end between a state sample and its transforms: one apart at most.
+    let near = |n: &serde_json::Value| {
+        n.as_u64()
+            .is_some_and(|n| n.abs_diff(states) <= 1 && n > 10)
+    };
+    assert!(near(&tf["messages"]), "{fx}");
     let frames = tf["frames"].as_object().expect("frames");
     let kin = sim::Kinematics::new(&description);
     assert_eq!(frames.len(), kin.len());
@@ -432,9 +437,6 @@ async fn an_unfinished_log_is_recovered_at_start_and_the_active_one_pulls_as_a_f
     assert!(scene["frames"].as_array().is_some_and(|f| f
         .iter()
         .all(|f| frames.contains_key(f.as_str().unwrap_or("")))));
-    assert_eq!(
-        fx["ars/robot/r1/contacts"]["messages"].as_u64(),
-        Some(states)
-    );
+    assert!(near(&fx["ars/robot/r1/contacts"]["messages"]), "{fx}");
     node.close().await.expect("close");
 }
